@@ -1,0 +1,42 @@
+// Error types shared by every layer. Input problems (bad scene, bad model) carry the file and
+// the field they concern and map to exit code 2; everything else maps to exit code 1.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace meldrt {
+
+// A failure that is not the user's input: Vulkan errors, I/O failures, missing features.
+class Error : public std::runtime_error {
+public:
+    explicit Error(const std::string& message) : std::runtime_error(message) {}
+};
+
+// A feature that is specified but not built yet. Never fall back to a plausible wrong result.
+class NotImplementedError : public Error {
+public:
+    explicit NotImplementedError(const std::string& what) : Error(what + ": not implemented yet") {}
+};
+
+// Invalid user input. what() reads "FILE: FIELD: message" (FIELD omitted when empty).
+class InputError : public Error {
+public:
+    InputError(std::string file, std::string field, std::string message)
+        : Error(format(file, field, message)), file_(std::move(file)), field_(std::move(field)),
+          message_(std::move(message)) {}
+
+    const std::string& file() const { return file_; }
+    const std::string& field() const { return field_; }
+    const std::string& message() const { return message_; }
+
+private:
+    static std::string format(const std::string& file, const std::string& field, const std::string& message) {
+        std::string out = file.empty() ? std::string("<input>") : file;
+        if (!field.empty()) out += ": " + field;
+        return out + ": " + message;
+    }
+    std::string file_, field_, message_;
+};
+
+} // namespace meldrt

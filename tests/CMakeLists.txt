@@ -1,0 +1,24 @@
+find_package(Catch2 3 REQUIRED)
+include(Catch)
+
+# CPU unit tests: no Vulkan, so they also run under the sanitizer preset.
+file(GLOB MELDRT_UNIT_TESTS CONFIGURE_DEPENDS unit/*.cpp)
+add_executable(meldrt_unit_tests ${MELDRT_UNIT_TESTS})
+target_link_libraries(meldrt_unit_tests PRIVATE meldrt_cpu Catch2::Catch2WithMain)
+target_compile_definitions(meldrt_unit_tests PRIVATE
+  MELDRT_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MELDRT_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+catch_discover_tests(meldrt_unit_tests TEST_PREFIX "unit: " PROPERTIES TIMEOUT 300)
+
+if(NOT MELDRT_CPU_ONLY)
+  file(GLOB MELDRT_GPU_TESTS CONFIGURE_DEPENDS gpu/*.cpp image/*.cpp)
+  add_executable(meldrt_gpu_tests ${MELDRT_GPU_TESTS})
+  target_link_libraries(meldrt_gpu_tests PRIVATE meldrt_gpu Catch2::Catch2WithMain)
+  target_compile_definitions(meldrt_gpu_tests PRIVATE
+    MELDRT_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MELDRT_TEST_OUTPUT="${CMAKE_CURRENT_BINARY_DIR}/image-output")
+  catch_discover_tests(meldrt_gpu_tests TEST_PREFIX "gpu: " PROPERTIES TIMEOUT 600
+    ENVIRONMENT "MELDRT_VALIDATION=1")
+
+  add_test(NAME "cli: bad input and outputs" COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/run_cli_tests.sh"
+    "$<TARGET_FILE:meldrt>" "${PROJECT_SOURCE_DIR}" "${CMAKE_CURRENT_BINARY_DIR}/cli-tmp")
+  set_tests_properties("cli: bad input and outputs" PROPERTIES TIMEOUT 600 ENVIRONMENT "MELDRT_VALIDATION=1")
+endif()
