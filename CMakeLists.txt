@@ -30,7 +30,8 @@ find_package(Threads REQUIRED)
 
 # ---- CPU library: scene, glTF, BVH, SDF, image I/O (no Vulkan) ----
 file(GLOB_RECURSE MELDRT_CPU_SOURCES CONFIGURE_DEPENDS
-  engine/core/*.cpp engine/scene/*.cpp engine/accel/*.cpp engine/io/*.cpp engine/sdf/*.cpp)
+  engine/core/*.cpp engine/scene/*.cpp engine/accel/*.cpp engine/io/*.cpp engine/sdf/*.cpp
+  engine/frame/*.cpp)
 add_library(meldrt_cpu STATIC ${MELDRT_CPU_SOURCES})
 target_include_directories(meldrt_cpu PUBLIC engine shaders_glsl)
 target_compile_definitions(meldrt_cpu PUBLIC GLM_FORCE_XYZW_ONLY GLM_ENABLE_EXPERIMENTAL)

@@ -7,6 +7,8 @@
 #ifdef __cplusplus
 #include <glm/glm.hpp>
 #include <cstdint>
+#include <limits>
+#define SHARED_INFINITY (std::numeric_limits<float>::infinity())
 #define MELDRT_NAMESPACE_BEGIN namespace meldrt { namespace gpu { using namespace glm; using uint = std::uint32_t;
 #define MELDRT_NAMESPACE_END } }
 #define IN(T) const T&
@@ -22,6 +24,7 @@
 #define INOUT(T) inout T
 #define SHARED_CONST const
 #define SHARED_INLINE
+#define SHARED_INFINITY uintBitsToFloat(0x7F800000u)
 #endif
 
 #endif

@@ -1,0 +1,95 @@
+// Vulkan instance and device: device choice, capability report, extension/feature enabling,
+// validation-message accounting, one-shot command submission and memory accounting.
+#pragma once
+
+#include "gpu/memory.h"
+#include "gpu/vk_check.h"
+
+#include <atomic>
+#include <functional>
+#include <string>
+
+namespace meldrt {
+
+enum class BackendKind { Auto, RayTracing, Compute };
+
+const char* toString(BackendKind kind);
+
+struct DeviceReport {
+    std::string deviceName;
+    std::string deviceType;
+    std::string driverName;
+    std::string driverInfo;
+    uint32_t apiVersion = 0;
+    bool rayTracingPipeline = false; // VK_KHR_ray_tracing_pipeline + acceleration structures
+    bool rayQuery = false;           // VK_KHR_ray_query
+    BackendKind backend = BackendKind::Compute; // the backend this context was created for
+};
+
+struct ContextOptions {
+    BackendKind backend = BackendKind::Auto;
+    bool validation = false; // Khronos validation layer; every message is counted
+};
+
+// Validation defaults to the MELDRT_VALIDATION environment variable (1 = on).
+bool validationRequestedByEnvironment();
+
+class Context {
+public:
+    explicit Context(const ContextOptions& options);
+    ~Context();
+    Context(const Context&) = delete;
+    Context& operator=(const Context&) = delete;
+
+    const DeviceReport& report() const { return report_; }
+    BackendKind backend() const { return report_.backend; }
+    VkDevice device() const { return device_; }
+    VkPhysicalDevice physicalDevice() const { return physicalDevice_; }
+    VkQueue queue() const { return queue_; }
+    const VkPhysicalDeviceRayTracingPipelinePropertiesKHR& rtProperties() const { return rtProperties_; }
+    const VkPhysicalDeviceAccelerationStructurePropertiesKHR& asProperties() const { return asProperties_; }
+    float timestampPeriodNs() const { return timestampPeriodNs_; }
+
+    uint32_t memoryTypeIndex(uint32_t typeBits, VkMemoryPropertyFlags flags) const;
+    MemoryStats& memoryStats() { return memoryStats_; }
+
+    // Records commands with `record`, submits them and waits for completion.
+    void submitAndWait(const std::function<void(VkCommandBuffer)>& record);
+
+    // Number of validation-layer warnings and errors reported so far.
+    uint32_t validationMessageCount() const { return validationMessages_.load(); }
+    void countValidationMessage() { ++validationMessages_; }
+
+    // Ray-tracing entry points (loaded only when the ray-tracing backend is active).
+    PFN_vkCreateAccelerationStructureKHR vkCreateAccelerationStructureKHR = nullptr;
+    PFN_vkDestroyAccelerationStructureKHR vkDestroyAccelerationStructureKHR = nullptr;
+    PFN_vkGetAccelerationStructureBuildSizesKHR vkGetAccelerationStructureBuildSizesKHR = nullptr;
+    PFN_vkCmdBuildAccelerationStructuresKHR vkCmdBuildAccelerationStructuresKHR = nullptr;
+    PFN_vkGetAccelerationStructureDeviceAddressKHR vkGetAccelerationStructureDeviceAddressKHR = nullptr;
+    PFN_vkCreateRayTracingPipelinesKHR vkCreateRayTracingPipelinesKHR = nullptr;
+    PFN_vkGetRayTracingShaderGroupHandlesKHR vkGetRayTracingShaderGroupHandlesKHR = nullptr;
+    PFN_vkCmdTraceRaysKHR vkCmdTraceRaysKHR = nullptr;
+
+private:
+    void createInstance(bool validation);
+    void pickPhysicalDevice(BackendKind requested);
+    void createDevice();
+    void loadRayTracingFunctions();
+
+    VkInstance instance_ = VK_NULL_HANDLE;
+    VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+    VkPhysicalDevice physicalDevice_ = VK_NULL_HANDLE;
+    VkDevice device_ = VK_NULL_HANDLE;
+    VkQueue queue_ = VK_NULL_HANDLE;
+    uint32_t queueFamily_ = 0;
+    VkCommandPool commandPool_ = VK_NULL_HANDLE;
+    VkPhysicalDeviceMemoryProperties memoryProperties_{};
+    VkPhysicalDeviceRayTracingPipelinePropertiesKHR rtProperties_{};
+    VkPhysicalDeviceAccelerationStructurePropertiesKHR asProperties_{};
+    float timestampPeriodNs_ = 1.0f;
+    DeviceReport report_;
+    MemoryStats memoryStats_;
+    std::atomic<uint32_t> validationMessages_{0};
+};
+
+} // namespace meldrt

@@ -1,0 +1,32 @@
+// Creation of the per-backend pipelines over one shared descriptor set layout.
+#pragma once
+
+#include "gpu/buffer.h"
+#include "gpu/handle.h"
+
+#include <vector>
+
+namespace meldrt {
+
+DescriptorSetLayout createSceneSetLayout(Context& ctx);
+PipelineLayout createScenePipelineLayout(Context& ctx, VkDescriptorSetLayout setLayout);
+ShaderModule createShaderModule(Context& ctx, const std::vector<uint32_t>& spirv);
+
+Pipeline createComputePipeline(Context& ctx, VkPipelineLayout layout, const std::vector<uint32_t>& spirv);
+
+// A ray-tracing pipeline with its shader binding table.
+struct RtPipeline {
+    Pipeline pipeline;
+    Buffer sbt;
+    VkStridedDeviceAddressRegionKHR raygen{}, miss{}, hit{}, callable{};
+};
+
+struct RtShaders {
+    const std::vector<uint32_t>* raygen;
+    std::vector<const std::vector<uint32_t>*> miss; // miss index i
+    const std::vector<uint32_t>* closestHit;        // one triangle hit group
+};
+
+RtPipeline createRtPipeline(Context& ctx, VkPipelineLayout layout, const RtShaders& shaders);
+
+} // namespace meldrt

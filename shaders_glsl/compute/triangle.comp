@@ -1,0 +1,25 @@
+#version 460
+// Triangle pipeline on the compute backend: our own two-level BVH walk answers the queries.
+#extension GL_EXT_scalar_block_layout : require
+#extension GL_GOOGLE_include_directive : require
+
+#include "resources.glsl"
+#include "bvh_traversal.h"
+
+layout(local_size_x = 8, local_size_y = 8) in;
+
+bool backendTraceClosest(Ray ray, float tMin, float tMax, uint mask, out TriangleHit hit) {
+    return traceClosest(ray, tMin, tMax, mask, hit);
+}
+
+bool backendOccluded(Ray ray, float tMin, float tMax, uint mask) {
+    return traceAny(ray, tMin, tMax, mask);
+}
+
+#include "render_triangle.h"
+
+void main() {
+    uvec2 pixel = gl_GlobalInvocationID.xy;
+    if (pixel.x >= frame.width || pixel.y >= frame.height) return;
+    outPixels[pixel.y * frame.width + pixel.x] = renderTrianglePixel(frame, pixel);
+}

@@ -1,0 +1,7 @@
+#version 460
+// Shadow miss: the light is visible.
+#extension GL_EXT_ray_tracing : require
+
+layout(location = 1) rayPayloadInEXT uint occludedPayload;
+
+void main() { occludedPayload = 0u; }

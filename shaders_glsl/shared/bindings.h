@@ -1,0 +1,24 @@
+// Descriptor binding numbers of set 0, shared by both backends and the C++ side.
+#ifndef MELDRT_SHARED_BINDINGS_H
+#define MELDRT_SHARED_BINDINGS_H
+
+#include "common.h"
+
+MELDRT_NAMESPACE_BEGIN
+SHARED_CONST uint BINDING_OUTPUT = 0;          // PixelAov[width * height]
+SHARED_CONST uint BINDING_POSITIONS = 1;       // vec3 per vertex
+SHARED_CONST uint BINDING_NORMALS = 2;         // vec3 per vertex
+SHARED_CONST uint BINDING_TRIANGLES = 3;       // uvec3 per triangle, BVH order, global vertex indices
+SHARED_CONST uint BINDING_MESHES = 4;          // GpuMesh per mesh
+SHARED_CONST uint BINDING_MESH_NODES = 5;      // BvhNode, all meshes' BVHs concatenated
+SHARED_CONST uint BINDING_INSTANCES = 6;       // GpuInstance per instance
+SHARED_CONST uint BINDING_INSTANCE_NODES = 7;  // BvhNode of the instance BVH (compute backend)
+SHARED_CONST uint BINDING_INSTANCE_INDICES = 8;// instance ids referenced by instance BVH leaves
+SHARED_CONST uint BINDING_TLAS = 9;            // top-level acceleration structure (rt backend)
+SHARED_CONST uint BINDING_COUNT = 10;
+
+// Far end of every primary and shadow ray (finite: both backends treat it the same way).
+SHARED_CONST float RAY_TMAX = 1.0e30f;
+MELDRT_NAMESPACE_END
+
+#endif

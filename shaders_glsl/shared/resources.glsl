@@ -1,0 +1,30 @@
+// GLSL only: the descriptor set and push constants of every MeldRT shader, plus the fetch
+// functions that bvh_traversal.h and shading.h read data through.
+#ifndef MELDRT_RESOURCES_GLSL
+#define MELDRT_RESOURCES_GLSL
+
+#include "bindings.h"
+#include "gpu_types.h"
+
+layout(set = 0, binding = BINDING_OUTPUT, scalar) writeonly buffer OutputBuffer { PixelAov outPixels[]; };
+layout(set = 0, binding = BINDING_POSITIONS, scalar) readonly buffer PositionBuffer { vec3 positions[]; };
+layout(set = 0, binding = BINDING_NORMALS, scalar) readonly buffer NormalBuffer { vec3 normals[]; };
+layout(set = 0, binding = BINDING_TRIANGLES, scalar) readonly buffer TriangleBuffer { uvec3 triangles[]; };
+layout(set = 0, binding = BINDING_MESHES, scalar) readonly buffer MeshBuffer { GpuMesh meshes[]; };
+layout(set = 0, binding = BINDING_MESH_NODES, scalar) readonly buffer MeshNodeBuffer { BvhNode meshNodes[]; };
+layout(set = 0, binding = BINDING_INSTANCES, scalar) readonly buffer InstanceBuffer { GpuInstance instances[]; };
+layout(set = 0, binding = BINDING_INSTANCE_NODES, scalar) readonly buffer InstanceNodeBuffer { BvhNode instanceNodes[]; };
+layout(set = 0, binding = BINDING_INSTANCE_INDICES, scalar) readonly buffer InstanceIndexBuffer { uint instanceIndices[]; };
+
+layout(push_constant, scalar) uniform PushConstants { FrameConstants frame; };
+
+BvhNode fetchInstanceNode(uint i) { return instanceNodes[i]; }
+uint fetchInstanceIndex(uint i) { return instanceIndices[i]; }
+GpuInstance fetchInstance(uint i) { return instances[i]; }
+GpuMesh fetchMesh(uint i) { return meshes[i]; }
+BvhNode fetchMeshNode(uint i) { return meshNodes[i]; }
+uvec3 fetchTriangle(uint i) { return triangles[i]; }
+vec3 fetchPosition(uint i) { return positions[i]; }
+vec3 fetchNormal(uint i) { return normals[i]; }
+
+#endif
