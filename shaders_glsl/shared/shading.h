@@ -7,9 +7,14 @@
 #define MELDRT_SHARED_SHADING_H
 
 #include "bindings.h"
+#include "bvh_traversal.h"
 #include "gpu_types.h"
 
 MELDRT_NAMESPACE_BEGIN
+
+#ifdef __cplusplus
+vec3 fetchNormal(uint i); // defined beside the other fetch functions (engine/accel/cpu_scene_bvh.cpp)
+#endif
 
 // Pinhole camera: pixel (x, y), row 0 at the top, through its centre; direction normalised so
 // that t is the distance along the ray.

@@ -47,3 +47,15 @@ TEST_CASE("forcing rt on a device with ray tracing works; memory is released", "
     CHECK(ctx.memoryStats().bytes[size_t(MemoryCategory::BrickData)] == 0);
     CHECK(ctx.validationMessageCount() == 0);
 }
+
+TEST_CASE("validation messages are counted, so tests that check for none can fail", "[gpu][context]") {
+    Context ctx({BackendKind::Compute, true});
+    // A zero-sized buffer violates VUID-VkBufferCreateInfo-size-00912.
+    VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+    info.size = 0;
+    info.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+    VkBuffer buffer = VK_NULL_HANDLE;
+    VkResult r = vkCreateBuffer(ctx.device(), &info, nullptr, &buffer);
+    if (r == VK_SUCCESS && buffer) vkDestroyBuffer(ctx.device(), buffer, nullptr);
+    CHECK(ctx.validationMessageCount() >= 1);
+}
