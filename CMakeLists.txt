@@ -27,6 +27,14 @@ find_package(TinyGLTF REQUIRED)
 find_package(OpenEXR 3 REQUIRED)
 find_package(PNG REQUIRED)
 find_package(Threads REQUIRED)
+# OpenVDB ships a find module (not a config file) on Debian; let CMake look for it under the
+# usual prefixes instead of hard-coding a path.
+find_path(MELDRT_OPENVDB_MODULE_DIR FindOpenVDB.cmake
+  PATH_SUFFIXES lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB lib/cmake/OpenVDB share/cmake/OpenVDB)
+if(MELDRT_OPENVDB_MODULE_DIR)
+  list(APPEND CMAKE_MODULE_PATH "${MELDRT_OPENVDB_MODULE_DIR}")
+endif()
+find_package(OpenVDB REQUIRED)
 
 # ---- CPU library: scene, glTF, BVH, SDF, image I/O (no Vulkan) ----
 file(GLOB_RECURSE MELDRT_CPU_SOURCES CONFIGURE_DEPENDS
@@ -36,7 +44,7 @@ add_library(meldrt_cpu STATIC ${MELDRT_CPU_SOURCES})
 target_include_directories(meldrt_cpu PUBLIC engine shaders_glsl)
 target_compile_definitions(meldrt_cpu PUBLIC GLM_FORCE_XYZW_ONLY GLM_ENABLE_EXPERIMENTAL)
 target_link_libraries(meldrt_cpu PUBLIC glm::glm nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF
-  OpenEXR::OpenEXR PNG::PNG Threads::Threads)
+  OpenEXR::OpenEXR PNG::PNG Threads::Threads OpenVDB::openvdb)
 
 if(NOT MELDRT_CPU_ONLY)
   find_package(Vulkan REQUIRED COMPONENTS glslangValidator)

@@ -1,5 +1,6 @@
 # Compiles GLSL stages to SPIR-V at build time and embeds them in a static library, so the
-# binary needs no shader files at run time. Each stage becomes meldrt::spirv::<name>.
+# binary needs no shader files at run time. Each stage becomes meldrt::spirv::<dir>_<stem>_<ext>,
+# declared in the generated header "shaders/<target>.h".
 function(meldrt_embed_shaders target sources headers)
   set(gen_dir "${CMAKE_CURRENT_BINARY_DIR}/shaders")
   set(cpp_files)
@@ -16,20 +17,20 @@ function(meldrt_embed_shaders target sources headers)
     add_custom_command(
       OUTPUT "${spv}"
       COMMAND Vulkan::glslangValidator --target-env vulkan1.2 -V
-              -I${CMAKE_CURRENT_SOURCE_DIR}/shaders_glsl/shared -o "${spv}" "${src}"
+              -I${PROJECT_SOURCE_DIR}/shaders_glsl/shared -o "${spv}" "${src}"
       DEPENDS "${src}" ${headers}
       COMMENT "glslang ${dir}/${stem}.${ext}"
       VERBATIM)
     add_custom_command(
       OUTPUT "${cpp}"
       COMMAND ${CMAKE_COMMAND} -DSPV=${spv} -DCPP=${cpp} -DNAME=${name}
-              -P "${CMAKE_CURRENT_SOURCE_DIR}/cmake/EmbedSpirv.cmake"
-      DEPENDS "${spv}" "${CMAKE_CURRENT_SOURCE_DIR}/cmake/EmbedSpirv.cmake"
+              -P "${PROJECT_SOURCE_DIR}/cmake/EmbedSpirv.cmake"
+      DEPENDS "${spv}" "${PROJECT_SOURCE_DIR}/cmake/EmbedSpirv.cmake"
       VERBATIM)
     list(APPEND cpp_files "${cpp}")
     list(APPEND names "${name}")
   endforeach()
-  set(header "${gen_dir}/include/shaders/spirv.h")
+  set(header "${gen_dir}/include/shaders/${target}.h")
   set(decls "")
   foreach(name IN LISTS names)
     string(APPEND decls "extern const std::vector<uint32_t> ${name};\n")

@@ -13,6 +13,12 @@ if(NOT MELDRT_CPU_ONLY)
   file(GLOB MELDRT_GPU_TESTS CONFIGURE_DEPENDS gpu/*.cpp image/*.cpp)
   add_executable(meldrt_gpu_tests ${MELDRT_GPU_TESTS})
   target_link_libraries(meldrt_gpu_tests PRIVATE meldrt_gpu Catch2::Catch2WithMain)
+  # Kernel-test shaders: each evaluates shared functions on GPU for comparison with C++.
+  file(GLOB MELDRT_KERNEL_SHADERS CONFIGURE_DEPENDS gpu/kernels/*.comp)
+  if(MELDRT_KERNEL_SHADERS)
+    meldrt_embed_shaders(meldrt_kernel_shaders "${MELDRT_KERNEL_SHADERS}" "${MELDRT_SHADER_HEADERS}")
+    target_link_libraries(meldrt_gpu_tests PRIVATE meldrt_kernel_shaders)
+  endif()
   target_compile_definitions(meldrt_gpu_tests PRIVATE
     MELDRT_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MELDRT_TEST_OUTPUT="${CMAKE_CURRENT_BINARY_DIR}/image-output")
   catch_discover_tests(meldrt_gpu_tests TEST_PREFIX "gpu: " PROPERTIES TIMEOUT 600

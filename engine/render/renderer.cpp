@@ -2,7 +2,7 @@
 
 #include "render/accel_structure.h"
 #include "render/pipelines.h"
-#include "shaders/spirv.h"
+#include "shaders/meldrt_shaders.h"
 #include "shared/bindings.h"
 
 namespace meldrt {

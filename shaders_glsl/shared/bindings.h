@@ -15,7 +15,12 @@ SHARED_CONST uint BINDING_INSTANCES = 6;       // GpuInstance per instance
 SHARED_CONST uint BINDING_INSTANCE_NODES = 7;  // BvhNode of the instance BVH (compute backend)
 SHARED_CONST uint BINDING_INSTANCE_INDICES = 8;// instance ids referenced by instance BVH leaves
 SHARED_CONST uint BINDING_TLAS = 9;            // top-level acceleration structure (rt backend)
-SHARED_CONST uint BINDING_COUNT = 10;
+SHARED_CONST uint BINDING_GRID_VALUES = 10;      // float: all objects' dense grids
+SHARED_CONST uint BINDING_SDF_OBJECTS = 11;      // GpuSdfObject per scene object
+SHARED_CONST uint BINDING_PROXIMITY_NODES = 12;  // BvhNode of the proximity BVH
+SHARED_CONST uint BINDING_PROXIMITY_INDICES = 13;// instance ids referenced by its leaves
+SHARED_CONST uint BINDING_INSTANCE_BOUNDS = 14;  // GpuBox per instance: padded world bounds
+SHARED_CONST uint BINDING_COUNT = 15;
 
 // Far end of every primary and shadow ray (finite: both backends treat it the same way).
 SHARED_CONST float RAY_TMAX = 1.0e30f;

@@ -12,6 +12,43 @@ SHARED_CONST uint MASK_TRIANGLE_OBJECT = 0x01u;
 SHARED_CONST uint MASK_HYBRID_TRIANGLES = 0x02u;
 SHARED_CONST uint MASK_HYBRID_PROCEDURAL = 0x04u;
 
+// Blend operators (FrameConstants::blendOperator).
+SHARED_CONST uint BLEND_QUADRATIC = 0u;
+SHARED_CONST uint BLEND_LSE = 1u;
+
+// What a hybrid object's field is (GpuSdfObject::kind).
+SHARED_CONST uint SDF_KIND_NONE = 0u;    // triangle object: no field
+SHARED_CONST uint SDF_KIND_GRID = 1u;    // dense grids sampled from the mesh
+SHARED_CONST uint SDF_KIND_SPHERE = 2u;  // radius 0.4
+SHARED_CONST uint SDF_KIND_BOX = 3u;     // half-extent 0.4
+SHARED_CONST uint SDF_KIND_CAPSULE = 4u; // radius 0.2, segment half-length 0.2 along Y
+SHARED_CONST uint SDF_KIND_TORUS = 5u;   // major radius 0.28 in XZ, minor radius 0.12
+
+// Most blend contributors gathered for one query (see proximity.h for what happens past it).
+SHARED_CONST uint MAX_BLEND_CONTRIBUTORS = 8u;
+
+// The field of one scene object, in object space. Grids cover the model cube [-0.5, 0.5]^3;
+// value (x, y, z) of a grid of resolution n sits at the voxel centre -0.5 + (i + 0.5) / n and
+// is stored at offset + (z * n + y) * n + x of the grid-value buffer.
+struct GpuSdfObject {
+    uint kind;             // SDF_KIND_*
+    uint coarseOffset;     // coarse grid (hybrid pipelines), SDF_KIND_GRID only
+    uint coarseResolution;
+    uint fineOffset;       // fine grid (SDF-only baseline), SDF_KIND_GRID only
+    uint fineResolution;
+    uint pad0;
+    uint pad1;
+    uint pad2;
+};
+
+// A world-space box (padded instance bounds for the proximity query).
+struct GpuBox {
+    vec3 lo;
+    float pad0;
+    vec3 hi;
+    float pad1;
+};
+
 // Node of a flattened BVH (per-mesh triangle BVH and the instance BVH use the same layout).
 // count > 0: leaf holding primitives [first, first + count) of its primitive array.
 // count == 0: interior node whose children are nodes first and first + 1.
@@ -55,11 +92,11 @@ struct FrameConstants {
     vec3 lightDirection; // unit, direction the light travels
     float ambient;
     vec3 background;
-    uint shadows;    // 1: cast shadow rays
-    uint cullMask;   // instance mask seen by primary rays
-    uint shadowMask; // instance mask seen by shadow rays
-    uint pad0;
-    uint pad1;
+    uint shadows;      // 1: cast shadow rays
+    uint cullMask;     // instance mask seen by primary rays
+    uint shadowMask;   // instance mask seen by shadow rays
+    uint blendOperator; // BLEND_QUADRATIC or BLEND_LSE
+    float blendRadius;  // world units
 };
 
 // One output pixel: every AOV the EXR writer needs.
@@ -85,6 +122,9 @@ static_assert(offsetof(meldrt::gpu::GpuInstance, color) == 128 && offsetof(meldr
 static_assert(sizeof(meldrt::gpu::FrameConstants) == 112);
 static_assert(offsetof(meldrt::gpu::FrameConstants, background) == 80 && offsetof(meldrt::gpu::FrameConstants, cullMask) == 96);
 static_assert(sizeof(meldrt::gpu::PixelAov) == 48);
+static_assert(sizeof(meldrt::gpu::GpuSdfObject) == 32);
+static_assert(sizeof(meldrt::gpu::GpuBox) == 32 && offsetof(meldrt::gpu::GpuBox, hi) == 16);
+static_assert(offsetof(meldrt::gpu::FrameConstants, blendRadius) == 108);
 #endif
 
 #endif
