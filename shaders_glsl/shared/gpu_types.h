@@ -24,6 +24,9 @@ SHARED_CONST uint SDF_KIND_BOX = 3u;     // half-extent 0.4
 SHARED_CONST uint SDF_KIND_CAPSULE = 4u; // radius 0.2, segment half-length 0.2 along Y
 SHARED_CONST uint SDF_KIND_TORUS = 5u;   // major radius 0.28 in XZ, minor radius 0.12
 
+// Half-extent of the model cube that normalised meshes and primitives fit in (object space).
+SHARED_CONST float MODEL_HALF_EXTENT = 0.4f;
+
 // Most blend contributors gathered for one query (see proximity.h for what happens past it).
 SHARED_CONST uint MAX_BLEND_CONTRIBUTORS = 8u;
 
@@ -97,6 +100,10 @@ struct FrameConstants {
     uint shadowMask;   // instance mask seen by shadow rays
     uint blendOperator; // BLEND_QUADRATIC or BLEND_LSE
     float blendRadius;  // world units
+    uint useFineGrid;   // 1: mesh fields sample the fine grid (SDF-only baseline), 0: the coarse one
+    float compositionLower; // triangle/SDF separation below which the triangle is kept
+    float compositionUpper; // separation above which the SDF is taken
+    uint pad0;
 };
 
 // One output pixel: every AOV the EXR writer needs.
@@ -119,7 +126,7 @@ static_assert(offsetof(meldrt::gpu::BvhNode, first) == 12 && offsetof(meldrt::gp
 static_assert(sizeof(meldrt::gpu::GpuMesh) == 16);
 static_assert(sizeof(meldrt::gpu::GpuInstance) == 160);
 static_assert(offsetof(meldrt::gpu::GpuInstance, color) == 128 && offsetof(meldrt::gpu::GpuInstance, mask) == 144);
-static_assert(sizeof(meldrt::gpu::FrameConstants) == 112);
+static_assert(sizeof(meldrt::gpu::FrameConstants) == 128); // the guaranteed push-constant size
 static_assert(offsetof(meldrt::gpu::FrameConstants, background) == 80 && offsetof(meldrt::gpu::FrameConstants, cullMask) == 96);
 static_assert(sizeof(meldrt::gpu::PixelAov) == 48);
 static_assert(sizeof(meldrt::gpu::GpuSdfObject) == 32);
