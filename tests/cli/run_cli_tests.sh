@@ -63,6 +63,21 @@ scene missingmodel '{"camera": {"position": [0, 1, 3], "target": [0, 0, 0]},
   "objects": {"o": {"type": "triangle", "mesh": "m"}}, "instances": [{"object": "o"}]}'
 expect 2 "missingmodel.json: models\.m" "$meldrt" render "$tmp/missingmodel.json" -o "$tmp/x.exr"
 
+# --- bad SDF and blend parameters ---
+inst='"instances": [{"object": "ball"}]'
+scene negradius "{ $base, $inst, \"blend\": {\"operator\": \"quadratic\", \"radius\": -0.1} }"
+expect 2 "negradius.json: blend\.radius" "$meldrt" render "$tmp/negradius.json" -o "$tmp/x.exr"
+scene nanradius "{ $base, $inst, \"blend\": {\"radius\": NaN} }"
+expect 2 "nanradius.json.*JSON" "$meldrt" render "$tmp/nanradius.json" -o "$tmp/x.exr"
+scene badop "{ $base, $inst, \"blend\": {\"operator\": \"quadratik\"} }"
+expect 2 "badop.json: blend\.operator" "$meldrt" render "$tmp/badop.json" -o "$tmp/x.exr"
+for res in 0 1000 64.5; do
+  scene badres "{\"camera\": {\"position\": [0, 1, 3], \"target\": [0, 0, 0]},
+    \"objects\": {\"m\": {\"type\": \"hybrid\", \"mesh\": \"builtin:sphere\", \"sdf\": {\"resolution\": $res}}}, $inst}"
+  sed -i 's/"object": "ball"/"object": "m"/' "$tmp/badres.json"
+  expect 2 "badres.json: objects\.m\.sdf\.resolution" "$meldrt" render "$tmp/badres.json" -o "$tmp/x.exr"
+done
+
 # --- broken glTF files from assimp-testmodels, referenced by a scene ---
 models=/usr/share/assimp/models/glTF2
 for f in "$models/IndexOutOfRange/IndexOutOfRange.gltf" "$models/IndexOutOfRange/AllIndicesOutOfRange.gltf" \
