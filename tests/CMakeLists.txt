@@ -7,7 +7,9 @@ add_executable(meldrt_unit_tests ${MELDRT_UNIT_TESTS})
 target_link_libraries(meldrt_unit_tests PRIVATE meldrt_cpu Catch2::Catch2WithMain)
 target_compile_definitions(meldrt_unit_tests PRIVATE
   MELDRT_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MELDRT_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
-catch_discover_tests(meldrt_unit_tests TEST_PREFIX "unit: " PROPERTIES TIMEOUT 300)
+# Tests keep their SDF grid cache inside the build tree, not in the user's cache.
+set(MELDRT_TEST_CACHE "MELDRT_CACHE_DIR=${CMAKE_BINARY_DIR}/sdf-cache")
+catch_discover_tests(meldrt_unit_tests TEST_PREFIX "unit: " PROPERTIES TIMEOUT 300 ENVIRONMENT "${MELDRT_TEST_CACHE}")
 
 if(NOT MELDRT_CPU_ONLY)
   file(GLOB MELDRT_GPU_TESTS CONFIGURE_DEPENDS gpu/*.cpp image/*.cpp)
@@ -22,9 +24,9 @@ if(NOT MELDRT_CPU_ONLY)
   target_compile_definitions(meldrt_gpu_tests PRIVATE
     MELDRT_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MELDRT_TEST_OUTPUT="${CMAKE_CURRENT_BINARY_DIR}/image-output")
   catch_discover_tests(meldrt_gpu_tests TEST_PREFIX "gpu: " PROPERTIES TIMEOUT 600
-    ENVIRONMENT "MELDRT_VALIDATION=1")
+    ENVIRONMENT "MELDRT_VALIDATION=1;${MELDRT_TEST_CACHE}")
 
   add_test(NAME "cli: bad input and outputs" COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/run_cli_tests.sh"
     "$<TARGET_FILE:meldrt>" "${PROJECT_SOURCE_DIR}" "${CMAKE_CURRENT_BINARY_DIR}/cli-tmp")
-  set_tests_properties("cli: bad input and outputs" PROPERTIES TIMEOUT 600 ENVIRONMENT "MELDRT_VALIDATION=1")
+  set_tests_properties("cli: bad input and outputs" PROPERTIES TIMEOUT 600 ENVIRONMENT "MELDRT_VALIDATION=1;${MELDRT_TEST_CACHE}")
 endif()

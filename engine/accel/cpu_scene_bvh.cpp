@@ -121,6 +121,15 @@ CpuTraceScene CpuTraceScene::fromBuffers(GeometryBuffers geometry, std::vector<g
     return scene;
 }
 
+CpuTraceScene CpuTraceScene::fromBuffers(GeometryBuffers geometry, std::vector<gpu::GpuInstance> instances,
+                                         InstanceBvh instanceBvh) {
+    CpuTraceScene scene;
+    scene.geometry_ = std::move(geometry);
+    scene.instances_ = std::move(instances);
+    scene.instanceBvh_ = std::move(instanceBvh);
+    return scene;
+}
+
 bool CpuTraceScene::traceClosest(const gpu::Ray& ray, float tMin, float tMax, uint32_t cullMask,
                                  gpu::TriangleHit& hit) const {
     SceneScope scope(this);

@@ -45,6 +45,9 @@ public:
     // Over buffers built elsewhere (a factory, not a constructor, so that brace-initialised
     // mesh lists stay unambiguous).
     static CpuTraceScene fromBuffers(GeometryBuffers geometry, std::vector<gpu::GpuInstance> instances);
+    // With a given instance BVH (entries whose boxes are not their mesh bounds, e.g. SDF volumes).
+    static CpuTraceScene fromBuffers(GeometryBuffers geometry, std::vector<gpu::GpuInstance> instances,
+                                     InstanceBvh instanceBvh);
 
     bool traceClosest(const gpu::Ray& ray, float tMin, float tMax, uint32_t cullMask, gpu::TriangleHit& hit) const;
     bool traceAny(const gpu::Ray& ray, float tMin, float tMax, uint32_t cullMask) const;

@@ -52,7 +52,7 @@ int runRender(const RenderOptions& opt) {
     desc.height = opt.height.value_or(scene.render.height);
     desc.timeS = opt.timeS;
     // Fail before touching the GPU for what is not built yet.
-    if (desc.pipeline != PipelineKind::Triangle)
+    if (!isImplemented(desc.pipeline))
         throw NotImplementedError(std::string("pipeline '") + toString(desc.pipeline) + "'");
     if (opt.pass == PassKind::Sdf || opt.pass == PassKind::All)
         throw NotImplementedError(std::string("pass '") + toString(opt.pass) + "'");

@@ -1,14 +1,21 @@
 #include "frame/cpu_reference.h"
 
 #include "accel/cpu_scene_bvh.h"
+#include "core/error.h"
+#include "frame/sdf_scene.h"
+#include "sdf/cpu_sdf_data.h"
+#include "sdf/sdf_cache.h"
 
 #include <thread>
 
 namespace meldrt::gpu {
 namespace {
 
-// The two backend questions of render_triangle.h, answered by the shared BVH walk over the
-// scene bound with CpuTraceScene::Bind.
+// Frame constants of the calling thread's reference render (GLSL reads them as push constants).
+thread_local const FrameConstants* tlFrame = nullptr;
+
+// The two backend questions of render_pixel.h, answered by the shared BVH walk over the scene
+// bound with CpuTraceScene::Bind.
 bool backendTraceClosest(const Ray& ray, float tMin, float tMax, uint mask, TriangleHit& hit) {
     return traceClosest(ray, tMin, tMax, mask, hit);
 }
@@ -18,14 +25,27 @@ bool backendOccluded(const Ray& ray, float tMin, float tMax, uint mask) { return
 } // namespace
 } // namespace meldrt::gpu
 
-#include "shared/render_triangle.h"
+#include "shared/render_pixel.h"
+
+namespace meldrt::gpu {
+
+// The C++ definition every traversal needs (declared in bvh_traversal.h). Outside a reference
+// render there are no SDF entries to reach, so no frame is bound there.
+bool intersectProceduralEntry(uint entry, const Ray& worldRay, float tMin, float tMax, float& tHit) {
+    if (!tlFrame) throw meldrt::Error("intersectProceduralEntry: no frame bound (SDF entries need frame constants)");
+    return intersectSdfEntry(*tlFrame, entry, worldRay, tMin, tMax, tHit);
+}
+
+} // namespace meldrt::gpu
 
 namespace meldrt {
 
 AovImage renderReference(const Scene& scene, const FrameDesc& desc) {
     GeometryBuffers geometry = buildGeometryBuffers(scene.meshes);
     FrameData frame = prepareFrame(scene, geometry, desc);
-    CpuTraceScene trace(scene.meshes, frame.instances);
+    SdfSceneData fields = buildSdfSceneData(scene, {false, desc.pipeline == PipelineKind::SdfOnly}, defaultSdfCacheDir());
+    CpuTraceScene trace = CpuTraceScene::fromBuffers(std::move(geometry), frame.entries, frame.entryBvh);
+    CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
     AovImage image;
     image.width = desc.width;
     image.height = desc.height;
@@ -35,10 +55,12 @@ AovImage renderReference(const Scene& scene, const FrameDesc& desc) {
     std::vector<std::thread> threads;
     for (unsigned w = 0; w < workers; ++w) {
         threads.emplace_back([&, w] {
-            CpuTraceScene::Bind bind(trace);
+            CpuTraceScene::Bind bindTrace(trace);
+            CpuSdfData::Bind bindSdf(sdf);
+            gpu::tlFrame = &frame.constants;
             for (uint32_t y = w; y < desc.height; y += workers)
-                for (uint32_t x = 0; x < desc.width; ++x)
-                    image.at(x, y) = gpu::renderTrianglePixel(frame.constants, glm::uvec2(x, y));
+                for (uint32_t x = 0; x < desc.width; ++x) image.at(x, y) = gpu::renderPixel(frame.constants, glm::uvec2(x, y));
+            gpu::tlFrame = nullptr;
         });
     }
     for (auto& t : threads) t.join();

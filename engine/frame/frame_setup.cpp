@@ -3,8 +3,24 @@
 #include "core/error.h"
 
 #include <cmath>
+#include <limits>
 
 namespace meldrt {
+
+namespace {
+
+Aabb paddedCube(float pad) {
+    Aabb b;
+    b.lo = glm::vec3(-gpu::MODEL_HALF_EXTENT - pad);
+    b.hi = glm::vec3(gpu::MODEL_HALF_EXTENT + pad);
+    return b;
+}
+
+gpu::GpuBox emptyGpuBox() { return toGpuBox(Aabb{}); }
+
+bool seesFields(PipelineKind p) { return p != PipelineKind::Triangle; }
+
+} // namespace
 
 const char* toString(PassKind pass) {
     switch (pass) {
@@ -14,6 +30,10 @@ const char* toString(PassKind pass) {
     case PassKind::All: return "all";
     }
     return "?";
+}
+
+bool isImplemented(PipelineKind pipeline) {
+    return pipeline == PipelineKind::Triangle || pipeline == PipelineKind::SdfOnly;
 }
 
 gpu::FrameConstants makeFrameConstants(const Scene& scene, const FrameDesc& desc) {
@@ -33,24 +53,56 @@ gpu::FrameConstants makeFrameConstants(const Scene& scene, const FrameDesc& desc
     fc.ambient = scene.light.ambient;
     fc.background = scene.render.background;
     fc.shadows = scene.light.shadows ? 1u : 0u;
-    // The triangle pipeline sees hybrid objects through their triangles.
-    fc.cullMask = gpu::MASK_TRIANGLE_OBJECT | gpu::MASK_HYBRID_TRIANGLES;
-    fc.shadowMask = gpu::MASK_TRIANGLE_OBJECT | gpu::MASK_HYBRID_TRIANGLES;
+    fc.blendOperator = scene.blend.op == BlendOperator::Lse ? gpu::BLEND_LSE : gpu::BLEND_QUADRATIC;
+    fc.blendRadius = scene.blend.radius;
+    // Triangle pipeline: hybrid objects through their triangles. SDF-only: through their fields.
+    uint32_t mask = seesFields(desc.pipeline) ? gpu::MASK_TRIANGLE_OBJECT | gpu::MASK_HYBRID_PROCEDURAL
+                                              : gpu::MASK_TRIANGLE_OBJECT | gpu::MASK_HYBRID_TRIANGLES;
+    fc.cullMask = mask;
+    fc.shadowMask = mask;
+    fc.useFineGrid = desc.pipeline == PipelineKind::SdfOnly ? 1u : 0u;
     return fc;
 }
 
+Aabb proceduralObjectBox(const Scene& scene, uint32_t objectIndex) {
+    float pad = 0.0f;
+    for (const Instance& in : scene.instances)
+        if (in.objectIndex == objectIndex) pad = std::max(pad, scene.blend.radius / in.scale);
+    return paddedCube(pad);
+}
+
 FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, const FrameDesc& desc) {
-    if (desc.pipeline != PipelineKind::Triangle)
+    if (!isImplemented(desc.pipeline))
         throw NotImplementedError(std::string("pipeline '") + toString(desc.pipeline) + "'");
     FrameData frame;
     frame.constants = makeFrameConstants(scene, desc);
+    bool fields = seesFields(desc.pipeline);
+    std::vector<Aabb> entryBoxes, paddedBoxes;
+    std::vector<uint32_t> proceduralIds;
     for (size_t i = 0; i < scene.instances.size(); ++i) {
         const Object& obj = scene.objects[scene.instances[i].objectIndex];
-        uint32_t mask = obj.type == ObjectType::Triangle ? gpu::MASK_TRIANGLE_OBJECT : gpu::MASK_HYBRID_TRIANGLES;
-        frame.instances.push_back(makeGpuInstance(scene.worldFromObject(i, desc.timeS), obj.meshIndex, mask, obj.color,
-                                                  scene.instances[i].objectIndex));
+        glm::mat4 world = scene.worldFromObject(i, desc.timeS);
+        bool hybrid = obj.type == ObjectType::Hybrid;
+        uint32_t mask = !hybrid ? gpu::MASK_TRIANGLE_OBJECT
+                                : (fields ? gpu::MASK_HYBRID_PROCEDURAL : gpu::MASK_HYBRID_TRIANGLES);
+        uint32_t entry = uint32_t(frame.entries.size());
+        frame.entries.push_back(makeGpuInstance(world, obj.meshIndex, mask, obj.color, scene.instances[i].objectIndex));
+        if (mask == gpu::MASK_HYBRID_PROCEDURAL) {
+            float pad = scene.blend.radius / frame.entries.back().scale;
+            entryBoxes.push_back(instanceWorldBounds(world, paddedCube(pad)));
+            Aabb padded = transformAabb(world, paddedCube(0.0f));
+            padded.lo -= glm::vec3(scene.blend.radius);
+            padded.hi += glm::vec3(scene.blend.radius);
+            frame.entryBounds.push_back(toGpuBox(padded));
+            paddedBoxes.push_back(padded);
+            proceduralIds.push_back(entry);
+        } else {
+            entryBoxes.push_back(instanceWorldBounds(world, geometry.meshBounds[obj.meshIndex]));
+            frame.entryBounds.push_back(emptyGpuBox());
+        }
     }
-    frame.instanceBvh = buildInstanceBvh(geometry, frame.instances);
+    frame.entryBvh = buildInstanceBvh(entryBoxes);
+    frame.proximity = buildProximityBvh(paddedBoxes, proceduralIds);
     return frame;
 }
 

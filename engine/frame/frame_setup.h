@@ -1,8 +1,10 @@
 // CPU-side preparation of one frame, shared by both GPU backends and the CPU reference:
-// camera constants, animated instances with their masks, and the instance BVH.
+// camera constants, the entries the traversal sees (per pipeline), the instance BVH over them,
+// and the blend data (padded bounds, proximity BVH).
 #pragma once
 
 #include "accel/cpu_scene_bvh.h"
+#include "accel/proximity_bvh.h"
 #include "scene/scene.h"
 #include "shared/gpu_types.h"
 
@@ -14,6 +16,9 @@ enum class PassKind { Composite, Triangle, Sdf, All };
 
 const char* toString(PassKind pass);
 
+// Whether the pipeline exists yet; the CLI and the Renderer refuse the others.
+bool isImplemented(PipelineKind pipeline);
+
 struct FrameDesc {
     uint32_t width = 0;
     uint32_t height = 0;
@@ -21,16 +26,23 @@ struct FrameDesc {
     PipelineKind pipeline = PipelineKind::Triangle;
 };
 
-// Everything that changes per frame, ready for upload.
+// Everything that changes per frame, ready for upload. "Entries" are what a TLAS would hold:
+// a triangle entry per instance seen through its mesh, a procedural entry (mask
+// MASK_HYBRID_PROCEDURAL) per hybrid instance seen through its field.
 struct FrameData {
     gpu::FrameConstants constants{};
-    std::vector<gpu::GpuInstance> instances;
-    InstanceBvh instanceBvh;
+    std::vector<gpu::GpuInstance> entries;
+    InstanceBvh entryBvh;
+    std::vector<gpu::GpuBox> entryBounds; // padded world bounds of procedural entries (empty otherwise)
+    ProximityBvh proximity;               // over the procedural entries' padded bounds
 };
 
 gpu::FrameConstants makeFrameConstants(const Scene& scene, const FrameDesc& desc);
 
-// Instances at time t over the scene's geometry buffers (which supply the mesh bounds).
 FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, const FrameDesc& desc);
+
+// The object-space box a procedural entry's BLAS must cover: the model cube padded by the
+// largest blend padding (radius / scale) over the object's instances.
+Aabb proceduralObjectBox(const Scene& scene, uint32_t objectIndex);
 
 } // namespace meldrt

@@ -96,19 +96,34 @@ std::vector<AccelerationStructure> buildBlases(Context& ctx, const GeometryBuffe
     return out;
 }
 
-AccelerationStructure buildTlas(Context& ctx, const std::vector<gpu::GpuInstance>& instances,
-                                const std::vector<AccelerationStructure>& blases, Buffer& instanceBuffer) {
+AccelerationStructure buildProceduralBlas(Context& ctx, const Aabb& box) {
+    VkAabbPositionsKHR aabb{box.lo.x, box.lo.y, box.lo.z, box.hi.x, box.hi.y, box.hi.z};
+    Buffer aabbs(ctx, sizeof(aabb), VK_BUFFER_USAGE_ACCELERATION_STRUCTURE_BUILD_INPUT_READ_ONLY_BIT_KHR,
+                 MemoryCategory::AccelStructures, BufferMemory::HostVisible);
+    aabbs.upload(&aabb, sizeof(aabb));
+    VkAccelerationStructureGeometryKHR geom{VK_STRUCTURE_TYPE_ACCELERATION_STRUCTURE_GEOMETRY_KHR};
+    geom.geometryType = VK_GEOMETRY_TYPE_AABBS_KHR;
+    geom.flags = VK_GEOMETRY_OPAQUE_BIT_KHR;
+    geom.geometry.aabbs.sType = VK_STRUCTURE_TYPE_ACCELERATION_STRUCTURE_GEOMETRY_AABBS_DATA_KHR;
+    geom.geometry.aabbs.data.deviceAddress = aabbs.address();
+    geom.geometry.aabbs.stride = sizeof(VkAabbPositionsKHR);
+    VkAccelerationStructureBuildRangeInfoKHR range{};
+    range.primitiveCount = 1;
+    return buildOne(ctx, VK_ACCELERATION_STRUCTURE_TYPE_BOTTOM_LEVEL_KHR, geom, 1, range);
+}
+
+AccelerationStructure buildTlas(Context& ctx, const std::vector<TlasEntry>& entries, Buffer& instanceBuffer) {
     std::vector<VkAccelerationStructureInstanceKHR> records;
-    for (size_t i = 0; i < instances.size(); ++i) {
-        const gpu::GpuInstance& in = instances[i];
+    for (size_t i = 0; i < entries.size(); ++i) {
+        const TlasEntry& in = entries[i];
         VkAccelerationStructureInstanceKHR r{};
         for (int row = 0; row < 3; ++row)
             for (int col = 0; col < 4; ++col) r.transform.matrix[row][col] = in.worldFromObject[col][row];
         r.instanceCustomIndex = uint32_t(i);
         r.mask = in.mask & 0xFFu;
-        r.instanceShaderBindingTableRecordOffset = 0;
+        r.instanceShaderBindingTableRecordOffset = in.hitGroup;
         r.flags = VK_GEOMETRY_INSTANCE_TRIANGLE_FACING_CULL_DISABLE_BIT_KHR;
-        r.accelerationStructureReference = blases[in.meshIndex].address();
+        r.accelerationStructureReference = in.blas;
         records.push_back(r);
     }
     VkDeviceSize bytes = std::max<size_t>(1, records.size()) * sizeof(VkAccelerationStructureInstanceKHR);

@@ -37,8 +37,18 @@ struct DeviceGeometry {
 
 std::vector<AccelerationStructure> buildBlases(Context& ctx, const GeometryBuffers& geometry, const DeviceGeometry& dev);
 
-// Builds a TLAS over `instances` (instanceCustomIndex = position in the array).
-AccelerationStructure buildTlas(Context& ctx, const std::vector<gpu::GpuInstance>& instances,
-                                const std::vector<AccelerationStructure>& blases, Buffer& instanceBuffer);
+// A procedural BLAS holding one AABB (object space), for an SDF entry's padded volume.
+AccelerationStructure buildProceduralBlas(Context& ctx, const Aabb& box);
+
+// One TLAS record: the entry's transform, mask and hit group, and the BLAS it places.
+struct TlasEntry {
+    glm::mat4 worldFromObject;
+    uint32_t mask;
+    uint32_t hitGroup; // shader binding table record offset
+    VkDeviceAddress blas;
+};
+
+// Builds a TLAS over `entries` (instanceCustomIndex = position in the array).
+AccelerationStructure buildTlas(Context& ctx, const std::vector<TlasEntry>& entries, Buffer& instanceBuffer);
 
 } // namespace meldrt

@@ -3,6 +3,8 @@
 #include "shared/bindings.h"
 #include "shared/gpu_types.h"
 
+#include <cstring>
+
 namespace meldrt {
 
 namespace {
@@ -96,9 +98,14 @@ RtPipeline createRtPipeline(Context& ctx, VkPipelineLayout layout, const RtShade
         g.generalShader = addStage(*miss, VK_SHADER_STAGE_MISS_BIT_KHR);
         groups.push_back(g);
     }
-    auto hit = group(VK_RAY_TRACING_SHADER_GROUP_TYPE_TRIANGLES_HIT_GROUP_KHR);
-    hit.closestHitShader = addStage(*shaders.closestHit, VK_SHADER_STAGE_CLOSEST_HIT_BIT_KHR);
-    groups.push_back(hit);
+    auto procedural = group(VK_RAY_TRACING_SHADER_GROUP_TYPE_PROCEDURAL_HIT_GROUP_KHR);
+    procedural.intersectionShader = addStage(*shaders.proceduralIntersection, VK_SHADER_STAGE_INTERSECTION_BIT_KHR);
+    procedural.closestHitShader = addStage(*shaders.proceduralClosestHit, VK_SHADER_STAGE_CLOSEST_HIT_BIT_KHR);
+    groups.push_back(procedural);
+    auto triangles = group(VK_RAY_TRACING_SHADER_GROUP_TYPE_TRIANGLES_HIT_GROUP_KHR);
+    triangles.closestHitShader = addStage(*shaders.triangleClosestHit, VK_SHADER_STAGE_CLOSEST_HIT_BIT_KHR);
+    groups.push_back(triangles);
+    const uint32_t hitGroupCount = 2;
 
     VkRayTracingPipelineCreateInfoKHR info{VK_STRUCTURE_TYPE_RAY_TRACING_PIPELINE_CREATE_INFO_KHR};
     info.stageCount = uint32_t(stages.size());
@@ -112,7 +119,7 @@ RtPipeline createRtPipeline(Context& ctx, VkPipelineLayout layout, const RtShade
     RtPipeline out;
     out.pipeline = Pipeline(ctx.device(), pipeline);
 
-    // Shader binding table: raygen | miss... | hit, each region aligned to the base alignment.
+    // Shader binding table: raygen | miss... | hit groups, each region aligned to the base alignment.
     const auto& props = ctx.rtProperties();
     uint32_t handleSize = props.shaderGroupHandleSize;
     VkDeviceSize stride = alignUp(handleSize, props.shaderGroupHandleAlignment);
@@ -120,7 +127,7 @@ RtPipeline createRtPipeline(Context& ctx, VkPipelineLayout layout, const RtShade
     uint32_t missCount = uint32_t(shaders.miss.size());
     VkDeviceSize raygenSize = alignUp(stride, base);
     VkDeviceSize missSize = alignUp(stride * missCount, base);
-    VkDeviceSize hitSize = alignUp(stride, base);
+    VkDeviceSize hitSize = alignUp(stride * hitGroupCount, base);
     std::vector<uint8_t> handles(size_t(handleSize) * groups.size());
     VK_CHECK(ctx.vkGetRayTracingShaderGroupHandlesKHR(ctx.device(), pipeline, 0, uint32_t(groups.size()),
                                                       handles.size(), handles.data()));
@@ -130,7 +137,7 @@ RtPipeline createRtPipeline(Context& ctx, VkPipelineLayout layout, const RtShade
     };
     put(0, 0);
     for (uint32_t m = 0; m < missCount; ++m) put(1 + m, raygenSize + m * stride);
-    put(1 + missCount, raygenSize + missSize);
+    for (uint32_t h = 0; h < hitGroupCount; ++h) put(1 + missCount + h, raygenSize + missSize + h * stride);
     out.sbt = Buffer(ctx, table.size(), VK_BUFFER_USAGE_SHADER_BINDING_TABLE_BIT_KHR, MemoryCategory::Other,
                      BufferMemory::HostVisible);
     // The table must start on a base-aligned address: shift the contents if needed.

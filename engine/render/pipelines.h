@@ -24,7 +24,9 @@ struct RtPipeline {
 struct RtShaders {
     const std::vector<uint32_t>* raygen;
     std::vector<const std::vector<uint32_t>*> miss; // miss index i
-    const std::vector<uint32_t>* closestHit;        // one triangle hit group
+    const std::vector<uint32_t>* triangleClosestHit;     // hit group 1: triangles
+    const std::vector<uint32_t>* proceduralIntersection; // hit group 0: SDF entries
+    const std::vector<uint32_t>* proceduralClosestHit;
 };
 
 RtPipeline createRtPipeline(Context& ctx, VkPipelineLayout layout, const RtShaders& shaders);

@@ -1,7 +1,9 @@
 #include "render/renderer.h"
 
+#include "frame/sdf_scene.h"
 #include "render/accel_structure.h"
 #include "render/pipelines.h"
+#include "sdf/sdf_cache.h"
 #include "shaders/meldrt_shaders.h"
 #include "shared/bindings.h"
 
@@ -9,19 +11,28 @@ namespace meldrt {
 
 namespace {
 constexpr VkBufferUsageFlags kAsInput = VK_BUFFER_USAGE_ACCELERATION_STRUCTURE_BUILD_INPUT_READ_ONLY_BIT_KHR;
-}
+// Hit-group records. The procedural group comes first: lavapipe (Mesa 25.0) runs the wrong
+// intersection shader for AABB instances whose SBT record offset is not 0, while triangle
+// instances honour the offset (found by swapping the two: see the commit message).
+constexpr uint32_t kProceduralHitGroup = 0;
+constexpr uint32_t kTriangleHitGroup = 1;
+} // namespace
 
 struct Renderer::Impl {
     Context& ctx;
     const Scene& scene;
     GeometryBuffers geometry;
+    bool rt;
 
     // Static scene data.
     Buffer positions, normals, triangles, meshes, meshNodes;
-    std::vector<AccelerationStructure> blases;
+    std::vector<AccelerationStructure> meshBlases;
+    std::vector<AccelerationStructure> proceduralBlases; // per object; empty for triangle objects
+    SdfGridNeeds gridsBuilt;
+    Buffer gridValues, sdfObjects;
 
     // Per-frame data.
-    Buffer instances, instanceNodes, instanceIndices, tlasInstances, output;
+    Buffer entries, entryNodes, entryIndices, entryBounds, proximityNodes, proximityIndices, tlasInstances, output;
     AccelerationStructure tlas;
 
     DescriptorSetLayout setLayout;
@@ -31,33 +42,50 @@ struct Renderer::Impl {
     Pipeline computePipeline;
     RtPipeline rtPipeline;
 
-    Impl(Context& c, const Scene& s) : ctx(c), scene(s) {
+    Impl(Context& c, const Scene& s) : ctx(c), scene(s), rt(c.backend() == BackendKind::RayTracing) {
         geometry = buildGeometryBuffers(scene.meshes);
-        VkBufferUsageFlags extra = ctx.backend() == BackendKind::RayTracing ? kAsInput : 0;
+        VkBufferUsageFlags extra = rt ? kAsInput : 0;
         positions = makeStorageBuffer(ctx, geometry.positions, MemoryCategory::VertexIndex, extra);
         normals = makeStorageBuffer(ctx, geometry.normals, MemoryCategory::VertexIndex);
         triangles = makeStorageBuffer(ctx, geometry.triangles, MemoryCategory::VertexIndex, extra);
         meshes = makeStorageBuffer(ctx, geometry.meshes, MemoryCategory::Other);
         meshNodes = makeStorageBuffer(ctx, geometry.meshNodes, MemoryCategory::AccelStructures);
-        if (ctx.backend() == BackendKind::RayTracing)
-            blases = buildBlases(ctx, geometry, {&positions, &triangles, uint32_t(geometry.positions.size())});
+        if (rt) {
+            meshBlases = buildBlases(ctx, geometry, {&positions, &triangles, uint32_t(geometry.positions.size())});
+            proceduralBlases.resize(scene.objects.size());
+            for (uint32_t o = 0; o < scene.objects.size(); ++o)
+                if (scene.objects[o].type == ObjectType::Hybrid)
+                    proceduralBlases[o] = buildProceduralBlas(ctx, proceduralObjectBox(scene, o));
+        }
+        uploadSdfData({});
         createPipelines();
+    }
+
+    // Grids are built the first time a pipeline needs them (the fine ones are large).
+    void uploadSdfData(const SdfGridNeeds& needs) {
+        if (sdfObjects && (!needs.coarse || gridsBuilt.coarse) && (!needs.fine || gridsBuilt.fine)) return;
+        gridsBuilt.coarse |= needs.coarse;
+        gridsBuilt.fine |= needs.fine;
+        SdfSceneData data = buildSdfSceneData(scene, gridsBuilt, defaultSdfCacheDir());
+        gridValues = makeStorageBuffer(ctx, data.gridValues, MemoryCategory::SdfInitial);
+        sdfObjects = makeStorageBuffer(ctx, data.objects, MemoryCategory::Other);
     }
 
     void createPipelines() {
         setLayout = createSceneSetLayout(ctx);
         pipelineLayout = createScenePipelineLayout(ctx, setLayout.get());
-        if (ctx.backend() == BackendKind::RayTracing) {
+        if (rt) {
             rtPipeline = createRtPipeline(ctx, pipelineLayout.get(),
-                {&spirv::rt_triangle_rgen, {&spirv::rt_triangle_rmiss, &spirv::rt_shadow_rmiss}, &spirv::rt_triangle_rchit});
+                {&spirv::rt_raygen_rgen, {&spirv::rt_triangle_rmiss, &spirv::rt_shadow_rmiss},
+                 &spirv::rt_triangle_rchit, &spirv::rt_sdf_rint, &spirv::rt_sdf_rchit});
         } else {
-            computePipeline = createComputePipeline(ctx, pipelineLayout.get(), spirv::compute_triangle_comp);
+            computePipeline = createComputePipeline(ctx, pipelineLayout.get(), spirv::compute_trace_comp);
         }
         VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, gpu::BINDING_COUNT},
                                         {VK_DESCRIPTOR_TYPE_ACCELERATION_STRUCTURE_KHR, 1}};
         VkDescriptorPoolCreateInfo info{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
         info.maxSets = 1;
-        info.poolSizeCount = ctx.backend() == BackendKind::RayTracing ? 2 : 1;
+        info.poolSizeCount = rt ? 2 : 1;
         info.pPoolSizes = sizes;
         VkDescriptorPool p;
         VK_CHECK(vkCreateDescriptorPool(ctx.device(), &info, nullptr, &p));
@@ -70,11 +98,24 @@ struct Renderer::Impl {
         VK_CHECK(vkAllocateDescriptorSets(ctx.device(), &alloc, &set));
     }
 
+    std::vector<TlasEntry> tlasEntries(const FrameData& frame) const {
+        std::vector<TlasEntry> out;
+        for (const gpu::GpuInstance& e : frame.entries) {
+            bool procedural = (e.mask & gpu::MASK_HYBRID_PROCEDURAL) != 0;
+            VkDeviceAddress blas = procedural ? proceduralBlases[e.objectIndex].address() : meshBlases[e.meshIndex].address();
+            out.push_back({e.worldFromObject, e.mask, procedural ? kProceduralHitGroup : kTriangleHitGroup, blas});
+        }
+        return out;
+    }
+
     void uploadFrame(const FrameData& frame) {
-        instances = makeStorageBuffer(ctx, frame.instances, MemoryCategory::Other);
-        instanceNodes = makeStorageBuffer(ctx, frame.instanceBvh.nodes, MemoryCategory::AccelStructures);
-        instanceIndices = makeStorageBuffer(ctx, frame.instanceBvh.indices, MemoryCategory::AccelStructures);
-        if (ctx.backend() == BackendKind::RayTracing) tlas = buildTlas(ctx, frame.instances, blases, tlasInstances);
+        entries = makeStorageBuffer(ctx, frame.entries, MemoryCategory::Other);
+        entryNodes = makeStorageBuffer(ctx, frame.entryBvh.nodes, MemoryCategory::AccelStructures);
+        entryIndices = makeStorageBuffer(ctx, frame.entryBvh.indices, MemoryCategory::AccelStructures);
+        entryBounds = makeStorageBuffer(ctx, frame.entryBounds, MemoryCategory::ProximityBvh);
+        proximityNodes = makeStorageBuffer(ctx, frame.proximity.nodes, MemoryCategory::ProximityBvh);
+        proximityIndices = makeStorageBuffer(ctx, frame.proximity.indices, MemoryCategory::ProximityBvh);
+        if (rt) tlas = buildTlas(ctx, tlasEntries(frame), tlasInstances);
         VkDeviceSize outBytes = VkDeviceSize(frame.constants.width) * frame.constants.height * sizeof(gpu::PixelAov);
         if (!output || output.size() < outBytes)
             output = Buffer(ctx, outBytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, MemoryCategory::Images, BufferMemory::HostVisible);
@@ -82,11 +123,25 @@ struct Renderer::Impl {
     }
 
     void writeDescriptors() {
-        const Buffer* buffers[] = {&output, &positions, &normals, &triangles, &meshes, &meshNodes,
-                                   &instances, &instanceNodes, &instanceIndices};
-        VkDescriptorBufferInfo infos[9];
+        const Buffer* buffers[gpu::BINDING_COUNT] = {};
+        buffers[gpu::BINDING_OUTPUT] = &output;
+        buffers[gpu::BINDING_POSITIONS] = &positions;
+        buffers[gpu::BINDING_NORMALS] = &normals;
+        buffers[gpu::BINDING_TRIANGLES] = &triangles;
+        buffers[gpu::BINDING_MESHES] = &meshes;
+        buffers[gpu::BINDING_MESH_NODES] = &meshNodes;
+        buffers[gpu::BINDING_INSTANCES] = &entries;
+        buffers[gpu::BINDING_INSTANCE_NODES] = &entryNodes;
+        buffers[gpu::BINDING_INSTANCE_INDICES] = &entryIndices;
+        buffers[gpu::BINDING_GRID_VALUES] = &gridValues;
+        buffers[gpu::BINDING_SDF_OBJECTS] = &sdfObjects;
+        buffers[gpu::BINDING_PROXIMITY_NODES] = &proximityNodes;
+        buffers[gpu::BINDING_PROXIMITY_INDICES] = &proximityIndices;
+        buffers[gpu::BINDING_INSTANCE_BOUNDS] = &entryBounds;
+        VkDescriptorBufferInfo infos[gpu::BINDING_COUNT];
         std::vector<VkWriteDescriptorSet> writes;
-        for (uint32_t b = 0; b < 9; ++b) {
+        for (uint32_t b = 0; b < gpu::BINDING_COUNT; ++b) {
+            if (!buffers[b]) continue;
             infos[b] = {buffers[b]->handle(), 0, VK_WHOLE_SIZE};
             VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
             w.dstSet = set;
@@ -100,7 +155,7 @@ struct Renderer::Impl {
         VkWriteDescriptorSetAccelerationStructureKHR asWrite{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET_ACCELERATION_STRUCTURE_KHR};
         asWrite.accelerationStructureCount = 1;
         asWrite.pAccelerationStructures = &tlasHandle;
-        if (ctx.backend() == BackendKind::RayTracing) {
+        if (rt) {
             VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET, &asWrite};
             w.dstSet = set;
             w.dstBinding = gpu::BINDING_TLAS;
@@ -112,7 +167,6 @@ struct Renderer::Impl {
     }
 
     void trace(const gpu::FrameConstants& fc) {
-        bool rt = ctx.backend() == BackendKind::RayTracing;
         VkPipelineBindPoint bind = rt ? VK_PIPELINE_BIND_POINT_RAY_TRACING_KHR : VK_PIPELINE_BIND_POINT_COMPUTE;
         VkShaderStageFlags stages = rt ? VK_SHADER_STAGE_COMPUTE_BIT | VK_SHADER_STAGE_RAYGEN_BIT_KHR |
                                              VK_SHADER_STAGE_CLOSEST_HIT_BIT_KHR | VK_SHADER_STAGE_MISS_BIT_KHR |
@@ -147,6 +201,7 @@ Renderer::~Renderer() = default;
 
 AovImage Renderer::render(const FrameDesc& desc) {
     FrameData frame = prepareFrame(impl_->scene, impl_->geometry, desc);
+    impl_->uploadSdfData({false, desc.pipeline == PipelineKind::SdfOnly});
     impl_->uploadFrame(frame);
     impl_->trace(frame.constants);
     AovImage image;

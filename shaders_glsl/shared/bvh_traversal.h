@@ -36,6 +36,8 @@ SHARED_CONST uint BVH_MAX_DEPTH = 48u;
 // Traversal pushes at most one far child per level, so depth + 1 entries can never overflow.
 SHARED_CONST uint BVH_STACK_SIZE = BVH_MAX_DEPTH + 1u;
 SHARED_CONST uint BVH_INVALID_INDEX = 0xFFFFFFFFu;
+// TriangleHit::triangleIndex of a hit on an SDF (procedural) entry rather than a triangle.
+SHARED_CONST uint HIT_PROCEDURAL = 0xFFFFFFFEu;
 
 struct Ray {
     vec3 origin;
@@ -63,6 +65,11 @@ vec3 fetchPosition(uint i);
 SHARED_CONST float BVH_PARALLEL_EPS = 1e-37f;
 // Stands in for infinity in slab intervals (finite, so no inf - inf or 0 * inf can arise).
 SHARED_CONST float BVH_HUGE = 3.0e38f;
+
+// Entries whose mask has MASK_HYBRID_PROCEDURAL are SDF volumes, not meshes: the traversal asks
+// this function (defined once by every includer, see sdf_trace.h) for the first surface hit
+// inside (tMin, tMax) and records it with triangleIndex = HIT_PROCEDURAL.
+bool intersectProceduralEntry(uint entry, IN(Ray) worldRay, float tMin, float tMax, OUT(float) tHit);
 
 // 1/d, except that parallel components map to +-1e37: 1/d would overflow to inf, and then
 // 0 * inf = NaN in the slab test. Their slabs are decided separately (bvhParallelSlab).
@@ -287,6 +294,18 @@ SHARED_INLINE bool traceInstanceLeaf(IN(Ray) worldRay, IN(BvhNode) leaf, float t
         uint instanceIndex = fetchInstanceIndex(leaf.first + k);
         GpuInstance instance = fetchInstance(instanceIndex);
         if ((instance.mask & cullMask) == 0u) continue;
+        if ((instance.mask & MASK_HYBRID_PROCEDURAL) != 0u) {
+            float t;
+            if (intersectProceduralEntry(instanceIndex, worldRay, tMin, hit.t, t)) {
+                hit.t = t;
+                hit.instanceIndex = instanceIndex;
+                hit.triangleIndex = HIT_PROCEDURAL;
+                hit.barycentrics = vec2(0.0f);
+                found = true;
+                if (anyHit) return true;
+            }
+            continue;
+        }
         Ray objectRay = transformRay(instance.objectFromWorld, worldRay);
         if (traceMeshBvh(objectRay, fetchMesh(instance.meshIndex), instanceIndex, tMin, anyHit, hit)) {
             found = true;

@@ -1,5 +1,6 @@
 // GLSL only: the descriptor set and push constants of every MeldRT shader, plus the fetch
-// functions that bvh_traversal.h and shading.h read data through.
+// functions that the shared headers (bvh_traversal.h, shading.h, sdf_field.h, proximity.h) read
+// data through, and the one definition of intersectProceduralEntry every stage needs.
 #ifndef MELDRT_RESOURCES_GLSL
 #define MELDRT_RESOURCES_GLSL
 
@@ -16,6 +17,12 @@ layout(set = 0, binding = BINDING_INSTANCES, scalar) readonly buffer InstanceBuf
 layout(set = 0, binding = BINDING_INSTANCE_NODES, scalar) readonly buffer InstanceNodeBuffer { BvhNode instanceNodes[]; };
 layout(set = 0, binding = BINDING_INSTANCE_INDICES, scalar) readonly buffer InstanceIndexBuffer { uint instanceIndices[]; };
 
+layout(set = 0, binding = BINDING_GRID_VALUES, scalar) readonly buffer GridValueBuffer { float gridValues[]; };
+layout(set = 0, binding = BINDING_SDF_OBJECTS, scalar) readonly buffer SdfObjectBuffer { GpuSdfObject sdfObjects[]; };
+layout(set = 0, binding = BINDING_PROXIMITY_NODES, scalar) readonly buffer ProximityNodeBuffer { BvhNode proximityNodes[]; };
+layout(set = 0, binding = BINDING_PROXIMITY_INDICES, scalar) readonly buffer ProximityIndexBuffer { uint proximityIndices[]; };
+layout(set = 0, binding = BINDING_INSTANCE_BOUNDS, scalar) readonly buffer InstanceBoundsBuffer { GpuBox instanceBounds[]; };
+
 layout(push_constant, scalar) uniform PushConstants { FrameConstants frame; };
 
 BvhNode fetchInstanceNode(uint i) { return instanceNodes[i]; }
@@ -26,5 +33,16 @@ BvhNode fetchMeshNode(uint i) { return meshNodes[i]; }
 uvec3 fetchTriangle(uint i) { return triangles[i]; }
 vec3 fetchPosition(uint i) { return positions[i]; }
 vec3 fetchNormal(uint i) { return normals[i]; }
+float fetchGridValue(uint i) { return gridValues[i]; }
+GpuSdfObject fetchSdfObject(uint i) { return sdfObjects[i]; }
+BvhNode fetchProximityNode(uint i) { return proximityNodes[i]; }
+uint fetchProximityIndex(uint i) { return proximityIndices[i]; }
+GpuBox fetchInstanceBounds(uint i) { return instanceBounds[i]; }
+
+#include "sdf_trace.h"
+
+bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, out float tHit) {
+    return intersectSdfEntry(frame, entry, worldRay, tMin, tMax, tHit);
+}
 
 #endif

@@ -3,7 +3,6 @@
 #define MELDRT_RT_COMMON_GLSL
 
 #include "resources.glsl"
-#include "bvh_traversal.h"
 
 layout(set = 0, binding = BINDING_TLAS) uniform accelerationStructureEXT tlas;
 

@@ -55,10 +55,11 @@ SHARED_INLINE SurfacePoint triangleSurface(IN(Ray) ray, IN(TriangleHit) hit) {
     return sp;
 }
 
-// Shadow ray towards the light, offset along the geometric normal to avoid self-hits.
-SHARED_INLINE Ray shadowRay(IN(FrameConstants) fc, IN(SurfacePoint) sp) {
+// Shadow ray towards the light, offset along the geometric normal to avoid self-hits: by a
+// relative 1e-4 for triangles, plus `extraOffset` (SDF surfaces' hit tolerance).
+SHARED_INLINE Ray shadowRay(IN(FrameConstants) fc, IN(SurfacePoint) sp, float extraOffset) {
     Ray ray;
-    float eps = 1e-4f * max(1.0f, max(abs(sp.position.x), max(abs(sp.position.y), abs(sp.position.z))));
+    float eps = extraOffset + 1e-4f * max(1.0f, max(abs(sp.position.x), max(abs(sp.position.y), abs(sp.position.z))));
     ray.origin = sp.position + eps * sp.geometricNormal;
     ray.direction = -fc.lightDirection;
     return ray;

@@ -28,10 +28,11 @@ struct Case {
     float timeS;
 };
 
+// Renders with the scene's own pipeline, as scripts/update_references.sh does.
 AovImage renderScene(BackendKind backend, const Scene& scene, float timeS) {
     Context ctx({backend, true});
     Renderer renderer(ctx, scene);
-    FrameDesc desc{scene.render.width, scene.render.height, timeS, PipelineKind::Triangle};
+    FrameDesc desc{scene.render.width, scene.render.height, timeS, scene.pipeline};
     AovImage image = renderer.render(desc);
     CHECK(ctx.validationMessageCount() == 0);
     return image;
@@ -39,8 +40,9 @@ AovImage renderScene(BackendKind backend, const Scene& scene, float timeS) {
 
 } // namespace
 
-TEST_CASE("triangle pipeline matches the reference images on both backends", "[image]") {
-    Case c = GENERATE(Case{"closeup", 0.0f}, Case{"shadows", 0.0f}, Case{"tumble", 0.0f});
+TEST_CASE("every test scene matches its reference image on both backends", "[image]") {
+    Case c = GENERATE(Case{"closeup", 0.0f}, Case{"shadows", 0.0f}, Case{"tumble", 0.0f}, Case{"sdf_sphere", 0.0f},
+                      Case{"bridge_quadratic", 0.0f}, Case{"bridge_lse", 0.0f}, Case{"sdf_default", 0.0f});
     std::filesystem::path dir = sourceDir() / "tests/image";
     Scene scene = loadScene(dir / "scenes" / (std::string(c.scene) + ".json"));
     AovImage reference = readExr(dir / "references" / (std::string(c.scene) + ".exr"));

@@ -610,7 +610,9 @@ TEST_CASE("two-level traversal equals brute force with transforms and cull masks
     Rng rng(777);
     std::vector<Mesh> meshes{makeSoup(rng, 60, Soup::Random), makeSoup(rng, 250, Soup::Mixed), makeClosedMesh(3),
                              Mesh{}, makeSoup(rng, 40, Soup::SameCentroid)};
-    const uint32_t masks[] = {gpu::MASK_TRIANGLE_OBJECT, gpu::MASK_HYBRID_TRIANGLES, gpu::MASK_HYBRID_PROCEDURAL, 0x3u};
+    // Instance masks of triangle entries only: MASK_HYBRID_PROCEDURAL marks SDF volumes, which
+    // the traversal hands to intersectProceduralEntry instead of a mesh BVH.
+    const uint32_t masks[] = {gpu::MASK_TRIANGLE_OBJECT, gpu::MASK_HYBRID_TRIANGLES, 0x08u, 0x3u};
     for (uint32_t count : {1u, 2u, 3u, 8u, 30u}) {
         std::vector<gpu::GpuInstance> instances;
         for (uint32_t i = 0; i < count; ++i)
@@ -663,7 +665,7 @@ TEST_CASE("two-level traversal matches world-space brute force", "[bvh]") {
     std::vector<Mesh> meshes{makeSoup(rng, 80, Soup::Random), makeClosedMesh(4)};
     std::vector<gpu::GpuInstance> instances;
     for (uint32_t i = 0; i < 20; ++i)
-        instances.push_back(makeGpuInstance(randomTransform(rng, 20.0f), i % 2, 1u << (i % 3)));
+        instances.push_back(makeGpuInstance(randomTransform(rng, 20.0f), i % 2, (i % 3) == 2 ? 0x08u : 1u << (i % 3)));
     CpuTraceScene scene(meshes, instances);
     std::vector<Tri> world = worldTriangles(scene); // instance-major, triangle order of the buffers
     std::vector<std::pair<uint32_t, uint32_t>> owner;
@@ -823,6 +825,11 @@ BvhNode fetchMeshNode(uint i) { return meshNodes[i]; }
 uvec3 fetchTriangle(uint i) { return triangles[i]; }
 vec3 fetchPosition(uint i) { return positions[i]; }
 #include "bvh_traversal.h"
+// This test has no SDF entries; every includer defines the procedural hook.
+bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, out float tHit) {
+    tHit = tMax;
+    return false;
+}
 void main() {
     Ray ray;
     ray.origin = vec3(float(gl_GlobalInvocationID.x), 0.0, -5.0);

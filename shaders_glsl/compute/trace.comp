@@ -1,10 +1,10 @@
 #version 460
-// Triangle pipeline on the compute backend: our own two-level BVH walk answers the queries.
+// Every pipeline on the compute backend: our own two-level BVH walk answers the queries
+// (triangle entries through their mesh BVHs, SDF entries through intersectProceduralEntry).
 #extension GL_EXT_scalar_block_layout : require
 #extension GL_GOOGLE_include_directive : require
 
 #include "resources.glsl"
-#include "bvh_traversal.h"
 
 layout(local_size_x = 8, local_size_y = 8) in;
 
@@ -16,10 +16,10 @@ bool backendOccluded(Ray ray, float tMin, float tMax, uint mask) {
     return traceAny(ray, tMin, tMax, mask);
 }
 
-#include "render_triangle.h"
+#include "render_pixel.h"
 
 void main() {
     uvec2 pixel = gl_GlobalInvocationID.xy;
     if (pixel.x >= frame.width || pixel.y >= frame.height) return;
-    outPixels[pixel.y * frame.width + pixel.x] = renderTrianglePixel(frame, pixel);
+    outPixels[pixel.y * frame.width + pixel.x] = renderPixel(frame, pixel);
 }

@@ -1,0 +1,17 @@
+#version 460
+// Closest hit on an SDF entry: report it in the backend-independent form (HIT_PROCEDURAL).
+#extension GL_EXT_ray_tracing : require
+#extension GL_EXT_scalar_block_layout : require
+#extension GL_GOOGLE_include_directive : require
+
+#include "rt_common.glsl"
+
+layout(location = 0) rayPayloadInEXT HitPayload payload;
+
+void main() {
+    payload.found = 1u;
+    payload.hit.t = gl_HitTEXT;
+    payload.hit.instanceIndex = gl_InstanceCustomIndexEXT;
+    payload.hit.triangleIndex = HIT_PROCEDURAL;
+    payload.hit.barycentrics = vec2(0.0);
+}

@@ -1,0 +1,151 @@
+// Object fields (dense grids and primitives) and the blended world-space field of a contributor
+// list (thesis 3.2.1), shared by GLSL and C++.
+//
+// Data-access contract. Nothing here touches buffers; it calls
+//   float        fetchGridValue(uint i);          // value i of the concatenated grid buffer
+//   GpuSdfObject fetchSdfObject(uint objectIndex); // field description of a scene object
+//   GpuInstance  fetchInstance(uint i);           // instance i (same function as bvh_traversal.h)
+// plus those of proximity.h (included for ContributorList). GLSL: the including shader defines
+// them first. C++: declared here in namespace meldrt::gpu; fetchInstance is defined in
+// engine/accel/cpu_scene_bvh.cpp (CpuTraceScene::Bind), the others in engine/sdf/cpu_sdf_data.cpp
+// (CpuSdfData::Bind); both scopes must be active while these functions run.
+#ifndef MELDRT_SHARED_SDF_FIELD_H
+#define MELDRT_SHARED_SDF_FIELD_H
+
+#include "gpu_types.h"
+#include "proximity.h"
+#include "sdf_blend.h"
+#include "sdf_primitives.h"
+
+MELDRT_NAMESPACE_BEGIN
+
+// Model meshes are normalised into this cube (and primitives fit in it), so every object
+// surface lies inside [-0.4, 0.4]^3 although grids cover [-0.5, 0.5]^3.
+SHARED_CONST float SDF_MODEL_HALF_EXTENT = 0.4f;
+
+#ifdef __cplusplus
+float fetchGridValue(uint i);
+GpuSdfObject fetchSdfObject(uint objectIndex);
+GpuInstance fetchInstance(uint i);
+#endif
+
+SHARED_INLINE float gridValueAt(uint offset, uint n, uint x, uint y, uint z) {
+    return fetchGridValue(offset + (z * n + y) * n + x);
+}
+
+// Trilinear interpolation between voxel centres; q must lie within the span of the centres.
+SHARED_INLINE float sampleGridInside(uint offset, uint n, IN(vec3) q) {
+    if (n == 1u) return fetchGridValue(offset);
+    // Voxel coordinates: centre i (at -0.5 + (i + 0.5) / n) maps to g = i.
+    vec3 g = clamp((q + 0.5f) * float(n) - 0.5f, vec3(0.0f), vec3(float(n - 1u)));
+    uint x = min(uint(floor(g.x)), n - 2u);
+    uint y = min(uint(floor(g.y)), n - 2u);
+    uint z = min(uint(floor(g.z)), n - 2u);
+    vec3 f = g - vec3(float(x), float(y), float(z));
+    float c00 = mix(gridValueAt(offset, n, x, y, z), gridValueAt(offset, n, x + 1u, y, z), f.x);
+    float c10 = mix(gridValueAt(offset, n, x, y + 1u, z), gridValueAt(offset, n, x + 1u, y + 1u, z), f.x);
+    float c01 = mix(gridValueAt(offset, n, x, y, z + 1u), gridValueAt(offset, n, x + 1u, y, z + 1u), f.x);
+    float c11 = mix(gridValueAt(offset, n, x, y + 1u, z + 1u), gridValueAt(offset, n, x + 1u, y + 1u, z + 1u), f.x);
+    return mix(mix(c00, c10, f.y), mix(c01, c11, f.y), f.z);
+}
+
+// Grid of resolution n whose values start at `offset` (layout: GpuSdfObject), at object-space p.
+// Inside the span of voxel centres: trilinear interpolation. Outside it, with q = p clamped to
+// the span: max(distance from p to the cube [-0.4, 0.4]^3, value(q) - |p - q|). Both terms are
+// lower bounds of the true distance: the surface lies inside that cube, and distance is
+// 1-Lipschitz. Both are continuous in p, and at the span boundary (p = q) the result equals the
+// interpolated value whenever that is >= the cube distance, which holds for true distances
+// (they exceed the cube distance outside it, and trilinear interpolation of the convex cube
+// distance lies above it); so for such grids the field is continuous across the boundary.
+// n == 0 (no grid): SDF_FAR_DISTANCE.
+SHARED_INLINE float sampleGrid(uint offset, uint n, IN(vec3) p) {
+    if (n == 0u) return SDF_FAR_DISTANCE;
+    float hi = 0.5f - 0.5f / float(n);
+    vec3 q = clamp(p, vec3(-hi), vec3(hi));
+    float v = sampleGridInside(offset, n, q);
+    if (q == p) return v;
+    return max(sdfBoxDistance(p, vec3(SDF_MODEL_HALF_EXTENT)), v - length(p - q));
+}
+
+// The grid an object is sampled on: the fine one when asked for and present, else the coarse.
+SHARED_INLINE uvec2 selectGrid(IN(GpuSdfObject) obj, bool fine) {
+    if (fine && obj.fineResolution > 0u) return uvec2(obj.fineOffset, obj.fineResolution);
+    return uvec2(obj.coarseOffset, obj.coarseResolution);
+}
+
+SHARED_INLINE float objectFieldDistance(IN(GpuSdfObject) obj, IN(vec3) pObject, bool fine) {
+    if (obj.kind != SDF_KIND_GRID) return sdfPrimitive(obj.kind, pObject); // NONE: far
+    uvec2 grid = selectGrid(obj, fine);
+    return sampleGrid(grid.x, grid.y, pObject);
+}
+
+// Primitives: exact normal. Grids: central differences with a one-voxel step on the selected
+// grid; where they vanish (flat plateaus of band-limited grids), the direction away from the
+// object centre.
+SHARED_INLINE vec3 objectFieldNormal(IN(GpuSdfObject) obj, IN(vec3) pObject, bool fine) {
+    if (obj.kind != SDF_KIND_GRID) return sdfPrimitiveNormal(obj.kind, pObject);
+    uvec2 grid = selectGrid(obj, fine);
+    vec3 fallback = sdfSafeNormalize(pObject, vec3(0.0f, 1.0f, 0.0f));
+    if (grid.y == 0u) return fallback;
+    float h = 1.0f / float(grid.y);
+    vec3 dx = vec3(h, 0.0f, 0.0f);
+    vec3 dy = vec3(0.0f, h, 0.0f);
+    vec3 dz = vec3(0.0f, 0.0f, h);
+    vec3 g = vec3(sampleGrid(grid.x, grid.y, pObject + dx) - sampleGrid(grid.x, grid.y, pObject - dx),
+                  sampleGrid(grid.x, grid.y, pObject + dy) - sampleGrid(grid.x, grid.y, pObject - dy),
+                  sampleGrid(grid.x, grid.y, pObject + dz) - sampleGrid(grid.x, grid.y, pObject - dz));
+    return sdfSafeNormalize(g, fallback);
+}
+
+SHARED_INLINE float objectDistance(uint objectIndex, IN(vec3) pObject, bool fine) {
+    return objectFieldDistance(fetchSdfObject(objectIndex), pObject, fine);
+}
+
+SHARED_INLINE vec3 objectNormal(uint objectIndex, IN(vec3) pObject, bool fine) {
+    return objectFieldNormal(fetchSdfObject(objectIndex), pObject, fine);
+}
+
+SHARED_INLINE vec3 instanceObjectPoint(IN(GpuInstance) inst, IN(vec3) pWorld) {
+    return vec3(inst.objectFromWorld * vec4(pWorld, 1.0f));
+}
+
+// World distance of one contributor: object distance scaled back by the uniform scale.
+SHARED_INLINE float contributorDistance(IN(GpuInstance) inst, IN(GpuSdfObject) obj, IN(vec3) pObject, bool fine) {
+    return objectFieldDistance(obj, pObject, fine) * inst.scale;
+}
+
+// Blended field at world point pWorld over the contributors of `list` (in list order), with
+// operator op (BLEND_*) and radius in world units. fine selects the fine grids. Contributors
+// without a field (SDF_KIND_NONE) are skipped; no contributor at all gives SDF_FAR_DISTANCE.
+// The loops run to list.count (<= MAX_BLEND_CONTRIBUTORS, see ContributorList), not to the
+// constant: with a constant trip count the shader compiler unrolls the whole field evaluation
+// MAX_BLEND_CONTRIBUTORS times (on llvmpipe that took a test kernel from 7 s to 67 s to compile).
+SHARED_INLINE FieldSample evalBlendedField(IN(vec3) pWorld, IN(ContributorList) list, uint op, float radius,
+                                           bool fine) {
+    BlendAccumulator acc = blendInit();
+    for (uint k = 0u; k < list.count; ++k) {
+        GpuInstance inst = fetchInstance(list.ids[k]);
+        GpuSdfObject obj = fetchSdfObject(inst.objectIndex);
+        if (obj.kind == SDF_KIND_NONE) continue;
+        vec3 p = instanceObjectPoint(inst, pWorld);
+        vec3 n = sdfSafeNormalize(mat3(inst.worldFromObject) * objectFieldNormal(obj, p, fine), vec3(0.0f, 1.0f, 0.0f));
+        blendAdd(acc, contributorDistance(inst, obj, p, fine), n, inst.color, op, radius);
+    }
+    return blendFinish(acc, op, radius);
+}
+
+// Distance of evalBlendedField, with the same arithmetic, without normals and colours.
+SHARED_INLINE float evalBlendedDistance(IN(vec3) pWorld, IN(ContributorList) list, uint op, float radius, bool fine) {
+    DistanceBlend acc = distanceBlendInit();
+    for (uint k = 0u; k < list.count; ++k) {
+        GpuInstance inst = fetchInstance(list.ids[k]);
+        GpuSdfObject obj = fetchSdfObject(inst.objectIndex);
+        if (obj.kind == SDF_KIND_NONE) continue;
+        distanceBlendAdd(acc, contributorDistance(inst, obj, instanceObjectPoint(inst, pWorld), fine), op, radius);
+    }
+    return distanceBlendFinish(acc, op, radius);
+}
+
+MELDRT_NAMESPACE_END
+
+#endif

@@ -1,0 +1,148 @@
+// Sphere tracing (Hart 1995; thesis 2.1.2) of the blended field of a contributor list, shared by
+// GLSL and C++.
+//
+// Data-access contract: that of sdf_field.h (the field) and bvh_traversal.h (included for Ray;
+// a GLSL includer defines its fetch functions too, as every MeldRT shader does).
+//
+// Every step advances by exactly the field value: no over-relaxation and no minimum step. For a
+// field that is a distance bound (|f(x)| <= distance to the surface; sdf_blend.h keeps blends
+// 1-Lipschitz) a step can therefore never cross the surface, so the march cannot tunnel through
+// thin features; it can only run out of steps (grazing rays converge linearly), and that counts
+// as a miss, never as a hit past a surface.
+#ifndef MELDRT_SHARED_SPHERE_TRACE_H
+#define MELDRT_SHARED_SPHERE_TRACE_H
+
+#include "bvh_traversal.h"
+#include "sdf_field.h"
+
+MELDRT_NAMESPACE_BEGIN
+
+// Most field evaluations of the march (a hit's refinement adds at most 1 + SPHERE_TRACE_REFINE_STEPS).
+// Near a surface seen at elevation phi the march converges linearly, in ~ln(h0 / eps) / sin(phi)
+// steps from height h0: 512 reaches the tolerance from h0 = 1 down to phi ~ 1.5 degrees.
+SHARED_CONST uint SPHERE_TRACE_MAX_STEPS = 512u;
+// A point counts as on the surface when the field is below SPHERE_TRACE_EPSILON * max(1, t)
+// (world units): relative beyond t = 1, since float positions lose absolute precision with t.
+SHARED_CONST float SPHERE_TRACE_EPSILON = 1.0e-4f;
+// Refinement probes this many tolerances past the first point within tolerance.
+SHARED_CONST float SPHERE_TRACE_PROBE = 4.0f;
+SHARED_CONST uint SPHERE_TRACE_REFINE_STEPS = 3u;
+
+SHARED_CONST uint SPHERE_TRACE_MISS = 0u;      // left [tEnter, tExit]
+SHARED_CONST uint SPHERE_TRACE_HIT = 1u;
+SHARED_CONST uint SPHERE_TRACE_EXHAUSTED = 2u; // ran out of steps (reported as a miss)
+
+struct SphereTraceResult {
+    uint status; // SPHERE_TRACE_*
+    float t;     // hit: refined hit distance; otherwise where the march stopped
+    uint steps;  // field evaluations of the march
+};
+
+SHARED_INLINE float sphereTraceTolerance(float t) {
+    return SPHERE_TRACE_EPSILON * max(1.0f, t);
+}
+
+SHARED_INLINE float sphereTraceField(IN(Ray) ray, float t, IN(ContributorList) list, uint op, float radius, bool fine) {
+    return evalBlendedDistance(ray.origin + t * ray.direction, list, op, radius, fine);
+}
+
+SHARED_INLINE float sphereTraceSecant(float tA, float dA, float tB, float dB) {
+    return tA + (tB - tA) * (dA / (dA - dB)); // dA >= 0 > dB: no division by zero, result in [tA, tB]
+}
+
+// Phases of sphereTraceMarch.
+SHARED_CONST uint SPHERE_TRACE_PHASE_MARCH = 0u;
+SHARED_CONST uint SPHERE_TRACE_PHASE_PROBE = 1u;
+SHARED_CONST uint SPHERE_TRACE_PHASE_REFINE = 2u;
+
+// The march, with its outcome. A ray that starts inside (field < 0 at tEnter) hits at tEnter.
+//
+// Refinement: the first point tA within tolerance is outside (dA >= 0). If the field is negative
+// at tB, one probe length further, SPHERE_TRACE_REFINE_STEPS Illinois steps (regula falsi that
+// halves the value kept at a stale end, so it converges superlinearly) and a final secant inside
+// [tA, tB] give an accurate crossing. Otherwise (the ray only grazes, or has left a very thin
+// feature again) the hit is one more exact step, tA + dA, which still cannot pass the surface.
+//
+// It is one loop with one field evaluation per iteration: march steps, then the probe, then the
+// refinement. Shader compilers inline everything, so a single call site of the field keeps the
+// shader several times smaller than separate march and refinement loops would.
+SHARED_INLINE SphereTraceResult sphereTraceMarch(IN(Ray) ray, float tEnter, float tExit, IN(ContributorList) list,
+                                                 uint op, float radius, bool fine) {
+    SphereTraceResult r;
+    r.status = SPHERE_TRACE_MISS;
+    r.t = tEnter;
+    r.steps = 0u;
+    if (!(tEnter <= tExit)) return r;
+    float t = tEnter;
+    float tA = 0.0f, dA = 0.0f, tB = 0.0f, dB = 0.0f;
+    uint phase = SPHERE_TRACE_PHASE_MARCH;
+    uint refined = 0u;
+    int kept = 0; // which end the last refinement step kept: -1 tA, +1 tB
+    for (uint i = 0u; i < SPHERE_TRACE_MAX_STEPS + 1u + SPHERE_TRACE_REFINE_STEPS; ++i) {
+        float tEval = phase == SPHERE_TRACE_PHASE_MARCH ? t
+                    : (phase == SPHERE_TRACE_PHASE_PROBE ? tB : sphereTraceSecant(tA, dA, tB, dB));
+        float d = sphereTraceField(ray, tEval, list, op, radius, fine);
+        if (phase == SPHERE_TRACE_PHASE_MARCH) {
+            r.steps += 1u;
+            r.t = t;
+            if (r.steps == 1u && d < 0.0f) {
+                r.status = SPHERE_TRACE_HIT;
+                return r;
+            }
+            if (d < sphereTraceTolerance(t)) {
+                r.status = SPHERE_TRACE_HIT;
+                if (!(d > 0.0f)) return r; // on the surface, or a rounding step just inside it
+                tA = t;
+                dA = d;
+                tB = t + SPHERE_TRACE_PROBE * sphereTraceTolerance(t);
+                phase = SPHERE_TRACE_PHASE_PROBE;
+                continue;
+            }
+            t += d;
+            if (t > tExit) return r;
+            if (r.steps == SPHERE_TRACE_MAX_STEPS) {
+                r.status = SPHERE_TRACE_EXHAUSTED;
+                return r;
+            }
+        } else if (phase == SPHERE_TRACE_PHASE_PROBE) {
+            if (!(d < 0.0f)) {
+                r.t = tA + dA;
+                return r;
+            }
+            dB = d;
+            phase = SPHERE_TRACE_PHASE_REFINE;
+        } else {
+            if (d < 0.0f) {
+                tB = tEval;
+                dB = d;
+                if (kept == -1) dA *= 0.5f;
+                kept = -1;
+            } else {
+                tA = tEval;
+                dA = d;
+                if (kept == 1) dB *= 0.5f;
+                kept = 1;
+            }
+            refined += 1u;
+            if (refined == SPHERE_TRACE_REFINE_STEPS) {
+                r.t = sphereTraceSecant(tA, dA, tB, dB);
+                return r;
+            }
+        }
+    }
+    return r; // not reached: every phase returns within the loop's bound
+}
+
+// Sphere traces ray (unit world direction) over [tEnter, tExit] through the blended field of
+// `list` (operator op, radius, fine grids or coarse). On a hit, tHit is the refined distance
+// (within [tEnter, tExit + SPHERE_TRACE_PROBE * tolerance]); on a miss it is tExit.
+SHARED_INLINE bool sphereTrace(IN(Ray) ray, float tEnter, float tExit, IN(ContributorList) list, uint op, float radius,
+                               bool fine, OUT(float) tHit) {
+    SphereTraceResult r = sphereTraceMarch(ray, tEnter, tExit, list, op, radius, fine);
+    tHit = r.status == SPHERE_TRACE_HIT ? r.t : tExit;
+    return r.status == SPHERE_TRACE_HIT;
+}
+
+MELDRT_NAMESPACE_END
+
+#endif
