@@ -3,6 +3,7 @@
 #include "cli/options.h"
 #include "core/error.h"
 #include "gpu/context.h"
+#include "io/contact_sheet.h"
 #include "io/exr_io.h"
 #include "io/png_io.h"
 #include "render/renderer.h"
@@ -10,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <vector>
 
 namespace meldrt {
 namespace {
@@ -44,6 +46,38 @@ int runInfo(const InfoOptions& opt) {
     return 0;
 }
 
+// One image of a --pass: its file-name suffix, caption and frame.
+struct PassImage {
+    std::string name;
+    std::string caption;
+    FrameDesc desc;
+};
+
+// The frames a pipeline/pass pair renders (--pass all: every stage, in Figure 14's order).
+std::vector<PassImage> passImages(const FrameDesc& base, PassKind pass) {
+    FrameDesc tri = base, sdf = base, fine = base;
+    tri.pipeline = PipelineKind::Triangle;
+    sdf.pipeline = PipelineKind::SdfOnly;
+    sdf.fineGrids = base.pipeline == PipelineKind::SdfOnly;
+    fine.pipeline = PipelineKind::SdfOnly;
+    bool hybrid = base.pipeline == PipelineKind::HybridA;
+    if (base.pipeline == PipelineKind::Triangle && (pass == PassKind::Sdf || pass == PassKind::All))
+        throw UsageError(std::string("--pass ") + toString(pass) + ": the triangle pipeline has no SDF pass");
+    switch (pass) {
+    case PassKind::Composite: return {{"composite", "composite", base}};
+    case PassKind::Triangle: return {{"triangle", "triangle-only", tri}};
+    case PassKind::Sdf: return {{"sdf", hybrid ? "Hybrid-A SDF (coarse)" : "SDF-only", sdf}};
+    case PassKind::All: break;
+    }
+    if (!hybrid) return {{"triangle", "triangle-only", tri}, {"sdf", "SDF-only 256^3", sdf}};
+    return {{"triangle", "triangle-only", tri}, {"sdf", "Hybrid-A SDF (coarse)", sdf},
+            {"composite", "Hybrid-A composite", base}, {"sdf-only", "SDF-only 256^3", fine}};
+}
+
+std::filesystem::path withSuffix(const std::filesystem::path& file, const std::string& suffix, const std::string& ext) {
+    return file.parent_path() / (file.stem().string() + "_" + suffix + ext);
+}
+
 int runRender(const RenderOptions& opt) {
     Scene scene = loadScene(opt.scene);
     FrameDesc desc;
@@ -54,21 +88,31 @@ int runRender(const RenderOptions& opt) {
     // Fail before touching the GPU for what is not built yet.
     if (!isImplemented(desc.pipeline))
         throw NotImplementedError(std::string("pipeline '") + toString(desc.pipeline) + "'");
-    if (opt.pass == PassKind::Sdf || opt.pass == PassKind::All)
-        throw NotImplementedError(std::string("pass '") + toString(opt.pass) + "'");
+    std::vector<PassImage> images = passImages(desc, opt.pass);
 
     for (const auto& out : {opt.output, opt.png})
         if (!out.empty() && out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
 
     Context ctx({opt.backend, opt.validation});
     Renderer renderer(ctx, scene);
-    AovImage image = renderer.render(desc);
+    std::vector<AovImage> frames;
+    for (const PassImage& p : images) frames.push_back(renderer.render(p.desc));
     checkValidation(ctx);
-    writeExr(opt.output, image);
-    if (!opt.png.empty()) writePng(opt.png, image);
-    std::fprintf(stderr, "meldrt: wrote %s%s%s (%ux%u, pipeline %s, backend %s)\n", opt.output.string().c_str(),
-                 opt.png.empty() ? "" : " and ", opt.png.string().c_str(), desc.width, desc.height,
-                 toString(desc.pipeline), toString(ctx.backend()));
+    if (opt.pass != PassKind::All) {
+        writeExr(opt.output, frames[0]);
+        if (!opt.png.empty()) writePng(opt.png, frames[0]);
+    } else {
+        std::vector<SheetTile> tiles;
+        for (size_t i = 0; i < images.size(); ++i) {
+            writeExr(withSuffix(opt.output, images[i].name, ".exr"), frames[i]);
+            tiles.push_back({images[i].caption, &frames[i]});
+        }
+        writeContactSheet(opt.png.empty() ? withSuffix(opt.output, "sheet", ".png") : opt.png, tiles,
+                          uint32_t(std::min<size_t>(3, tiles.size())));
+    }
+    std::fprintf(stderr, "meldrt: wrote %s (%ux%u, pipeline %s, pass %s, backend %s)\n",
+                 opt.pass == PassKind::All ? withSuffix(opt.output, "*", ".exr").string().c_str() : opt.output.string().c_str(),
+                 desc.width, desc.height, toString(desc.pipeline), toString(opt.pass), toString(ctx.backend()));
     return 0;
 }
 

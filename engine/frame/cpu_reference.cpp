@@ -22,6 +22,24 @@ bool backendTraceClosest(const Ray& ray, float tMin, float tMax, uint mask, Tria
 
 bool backendOccluded(const Ray& ray, float tMin, float tMax, uint mask) { return traceAny(ray, tMin, tMax, mask); }
 
+bool backendHybridTriangle(const Ray& ray, float tMin, float tMax, TriangleHit& hit) {
+    return traceTrianglesClosest(ray, tMin, tMax, MASK_HYBRID_TRIANGLES, hit);
+}
+
+} // namespace
+
+// As g_hybridHit in resources.glsl: the composition of the closest SDF entry accepted so far.
+struct HybridHit;
+namespace {
+thread_local HybridHit* tlHybridHit = nullptr;
+} // namespace
+} // namespace meldrt::gpu
+
+#include "shared/hybrid.h"
+
+namespace meldrt::gpu {
+namespace {
+HybridHit backendHybridHit() { return *tlHybridHit; }
 } // namespace
 } // namespace meldrt::gpu
 
@@ -33,7 +51,11 @@ namespace meldrt::gpu {
 // render there are no SDF entries to reach, so no frame is bound there.
 bool intersectProceduralEntry(uint entry, const Ray& worldRay, float tMin, float tMax, float& tHit) {
     if (!tlFrame) throw meldrt::Error("intersectProceduralEntry: no frame bound (SDF entries need frame constants)");
-    return intersectSdfEntry(*tlFrame, entry, worldRay, tMin, tMax, tHit);
+    if (tlFrame->pipeline != PIPELINE_HYBRID_A) return intersectSdfEntry(*tlFrame, entry, worldRay, tMin, tMax, tHit);
+    HybridHit h;
+    if (!intersectHybridEntry(*tlFrame, entry, worldRay, tMin, tMax, tHit, h)) return false;
+    *tlHybridHit = h;
+    return true;
 }
 
 } // namespace meldrt::gpu
@@ -43,7 +65,7 @@ namespace meldrt {
 AovImage renderReference(const Scene& scene, const FrameDesc& desc) {
     GeometryBuffers geometry = buildGeometryBuffers(scene.meshes);
     FrameData frame = prepareFrame(scene, geometry, desc);
-    SdfSceneData fields = buildSdfSceneData(scene, {false, desc.pipeline == PipelineKind::SdfOnly}, defaultSdfCacheDir());
+    SdfSceneData fields = buildSdfSceneData(scene, {needsCoarseGrids(desc), needsFineGrids(desc)}, defaultSdfCacheDir());
     CpuTraceScene trace = CpuTraceScene::fromBuffers(std::move(geometry), frame.entries, frame.entryBvh);
     CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
     AovImage image;
@@ -58,9 +80,12 @@ AovImage renderReference(const Scene& scene, const FrameDesc& desc) {
             CpuTraceScene::Bind bindTrace(trace);
             CpuSdfData::Bind bindSdf(sdf);
             gpu::tlFrame = &frame.constants;
+            gpu::HybridHit hybrid{};
+            gpu::tlHybridHit = &hybrid;
             for (uint32_t y = w; y < desc.height; y += workers)
                 for (uint32_t x = 0; x < desc.width; ++x) image.at(x, y) = gpu::renderPixel(frame.constants, glm::uvec2(x, y));
             gpu::tlFrame = nullptr;
+            gpu::tlHybridHit = nullptr;
         });
     }
     for (auto& t : threads) t.join();

@@ -1,7 +1,9 @@
 #include "frame/frame_setup.h"
 
 #include "core/error.h"
+#include "shared/composition.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -20,6 +22,22 @@ gpu::GpuBox emptyGpuBox() { return toGpuBox(Aabb{}); }
 
 bool seesFields(PipelineKind p) { return p != PipelineKind::Triangle; }
 
+uint32_t smallestCoarseResolution(const Scene& scene) {
+    uint32_t res = 0;
+    for (const Object& o : scene.objects)
+        if (o.type == ObjectType::Hybrid && o.primitive == Primitive::None)
+            res = res == 0 ? o.sdf.resolution : std::min(res, o.sdf.resolution);
+    return res == 0 ? 64 : res;
+}
+
+uint32_t pipelineCode(PipelineKind p) {
+    switch (p) {
+    case PipelineKind::Triangle: return gpu::PIPELINE_TRIANGLE;
+    case PipelineKind::HybridA: return gpu::PIPELINE_HYBRID_A;
+    default: return gpu::PIPELINE_SDF;
+    }
+}
+
 } // namespace
 
 const char* toString(PassKind pass) {
@@ -32,8 +50,21 @@ const char* toString(PassKind pass) {
     return "?";
 }
 
-bool isImplemented(PipelineKind pipeline) {
-    return pipeline == PipelineKind::Triangle || pipeline == PipelineKind::SdfOnly;
+bool isImplemented(PipelineKind pipeline) { return pipeline != PipelineKind::HybridB; }
+
+bool needsFineGrids(const FrameDesc& desc) { return desc.pipeline == PipelineKind::SdfOnly && desc.fineGrids; }
+
+bool needsCoarseGrids(const FrameDesc& desc) {
+    return desc.pipeline == PipelineKind::HybridA || (desc.pipeline == PipelineKind::SdfOnly && !desc.fineGrids);
+}
+
+float compositionLower(const Scene& scene) {
+    return scene.composition.lower.value_or(gpu::defaultCompositionLower(smallestCoarseResolution(scene)));
+}
+
+float compositionUpper(const Scene& scene) {
+    float lower = compositionLower(scene);
+    return scene.composition.upper.value_or(std::max(lower, gpu::defaultCompositionUpper(smallestCoarseResolution(scene))));
 }
 
 gpu::FrameConstants makeFrameConstants(const Scene& scene, const FrameDesc& desc) {
@@ -60,7 +91,14 @@ gpu::FrameConstants makeFrameConstants(const Scene& scene, const FrameDesc& desc
                                               : gpu::MASK_TRIANGLE_OBJECT | gpu::MASK_HYBRID_TRIANGLES;
     fc.cullMask = mask;
     fc.shadowMask = mask;
-    fc.useFineGrid = desc.pipeline == PipelineKind::SdfOnly ? 1u : 0u;
+    // Hybrid-A shadow rays test triangles: a shadow ray leaving a triangle-shaded point inside a
+    // blend zone starts inside the blended field and would shadow itself. So blend bridges cast
+    // no shadow yet, and isolated instances shadow exactly as in the triangle pass.
+    if (desc.pipeline == PipelineKind::HybridA) fc.shadowMask = gpu::MASK_TRIANGLE_OBJECT | gpu::MASK_HYBRID_TRIANGLES;
+    fc.useFineGrid = needsFineGrids(desc) ? 1u : 0u;
+    fc.pipeline = pipelineCode(desc.pipeline);
+    fc.compositionLower = compositionLower(scene);
+    fc.compositionUpper = compositionUpper(scene);
     return fc;
 }
 
@@ -77,7 +115,7 @@ FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, cons
     FrameData frame;
     frame.constants = makeFrameConstants(scene, desc);
     bool fields = seesFields(desc.pipeline);
-    std::vector<Aabb> entryBoxes, paddedBoxes;
+    std::vector<Aabb> entryBoxes, paddedBoxes; // per entry; paddedBoxes empty except for SDF entries
     std::vector<uint32_t> proceduralIds;
     for (size_t i = 0; i < scene.instances.size(); ++i) {
         const Object& obj = scene.objects[scene.instances[i].objectIndex];
@@ -85,6 +123,14 @@ FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, cons
         bool hybrid = obj.type == ObjectType::Hybrid;
         uint32_t mask = !hybrid ? gpu::MASK_TRIANGLE_OBJECT
                                 : (fields ? gpu::MASK_HYBRID_PROCEDURAL : gpu::MASK_HYBRID_TRIANGLES);
+        // Hybrid-A: a hybrid instance is two entries, its triangles (for the lookup) and its field.
+        if (hybrid && desc.pipeline == PipelineKind::HybridA) {
+            frame.entries.push_back(makeGpuInstance(world, obj.meshIndex, gpu::MASK_HYBRID_TRIANGLES, obj.color,
+                                                    scene.instances[i].objectIndex));
+            entryBoxes.push_back(instanceWorldBounds(world, geometry.meshBounds[obj.meshIndex]));
+            frame.entryBounds.push_back(emptyGpuBox());
+            paddedBoxes.push_back(Aabb{});
+        }
         uint32_t entry = uint32_t(frame.entries.size());
         frame.entries.push_back(makeGpuInstance(world, obj.meshIndex, mask, obj.color, scene.instances[i].objectIndex));
         if (mask == gpu::MASK_HYBRID_PROCEDURAL) {
@@ -99,6 +145,7 @@ FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, cons
         } else {
             entryBoxes.push_back(instanceWorldBounds(world, geometry.meshBounds[obj.meshIndex]));
             frame.entryBounds.push_back(emptyGpuBox());
+            paddedBoxes.push_back(Aabb{});
         }
     }
     frame.entryBvh = buildInstanceBvh(entryBoxes);

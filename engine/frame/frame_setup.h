@@ -24,7 +24,17 @@ struct FrameDesc {
     uint32_t height = 0;
     float timeS = 0.0f;
     PipelineKind pipeline = PipelineKind::Triangle;
+    bool fineGrids = true; // SdfOnly: the 256^3 baseline grids; false: the coarse grids (a hybrid's sdf pass)
 };
+
+// Which grids a frame samples: fine for the SDF-only baseline, coarse for the hybrid pipelines.
+bool needsFineGrids(const FrameDesc& desc);
+bool needsCoarseGrids(const FrameDesc& desc);
+
+// Composition thresholds (world units): the scene's, else 0.6 and 2 coarse voxels of the
+// smallest coarse resolution among hybrid mesh objects (64 when there are none), at scale 1.
+float compositionLower(const Scene& scene);
+float compositionUpper(const Scene& scene);
 
 // Everything that changes per frame, ready for upload. "Entries" are what a TLAS would hold:
 // a triangle entry per instance seen through its mesh, a procedural entry (mask

@@ -201,7 +201,7 @@ Renderer::~Renderer() = default;
 
 AovImage Renderer::render(const FrameDesc& desc) {
     FrameData frame = prepareFrame(impl_->scene, impl_->geometry, desc);
-    impl_->uploadSdfData({false, desc.pipeline == PipelineKind::SdfOnly});
+    impl_->uploadSdfData({needsCoarseGrids(desc), needsFineGrids(desc)});
     impl_->uploadFrame(frame);
     impl_->trace(frame.constants);
     AovImage image;

@@ -16,6 +16,8 @@ bool backendOccluded(Ray ray, float tMin, float tMax, uint mask) {
     return traceAny(ray, tMin, tMax, mask);
 }
 
+HybridHit backendHybridHit() { return g_hybridHit; }
+
 #include "render_pixel.h"
 
 void main() {

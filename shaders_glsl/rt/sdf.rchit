@@ -1,12 +1,15 @@
 #version 460
-// Closest hit on an SDF entry: report it in the backend-independent form (HIT_PROCEDURAL).
+// Closest hit on an SDF entry: report it in the backend-independent form (HIT_PROCEDURAL),
+// with the Hybrid-A composition the intersection shader passed along.
 #extension GL_EXT_ray_tracing : require
+#extension GL_EXT_ray_query : require
 #extension GL_EXT_scalar_block_layout : require
 #extension GL_GOOGLE_include_directive : require
 
 #include "rt_common.glsl"
 
 layout(location = 0) rayPayloadInEXT HitPayload payload;
+hitAttributeEXT HybridHit attribs;
 
 void main() {
     payload.found = 1u;
@@ -14,4 +17,5 @@ void main() {
     payload.hit.instanceIndex = gl_InstanceCustomIndexEXT;
     payload.hit.triangleIndex = HIT_PROCEDURAL;
     payload.hit.barycentrics = vec2(0.0);
+    payload.hybrid = attribs;
 }

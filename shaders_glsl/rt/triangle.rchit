@@ -1,6 +1,7 @@
 #version 460
 // Closest hit on triangles: report the hit in the backend-independent TriangleHit form.
 #extension GL_EXT_ray_tracing : require
+#extension GL_EXT_ray_query : require
 #extension GL_EXT_scalar_block_layout : require
 #extension GL_GOOGLE_include_directive : require
 

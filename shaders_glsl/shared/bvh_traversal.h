@@ -286,7 +286,25 @@ SHARED_INLINE bool traceMeshBvh(IN(Ray) ray, IN(GpuMesh) mesh, uint instanceInde
     return found;
 }
 
-// Tests the instances of one instance-BVH leaf.
+// Mesh entry: the ray in object space through the mesh's BVH.
+SHARED_INLINE bool traceMeshEntry(IN(Ray) worldRay, uint instanceIndex, IN(GpuInstance) instance, float tMin,
+                                  bool anyHit, INOUT(TriangleHit) hit) {
+    Ray objectRay = transformRay(instance.objectFromWorld, worldRay);
+    return traceMeshBvh(objectRay, fetchMesh(instance.meshIndex), instanceIndex, tMin, anyHit, hit);
+}
+
+// SDF entry: asks intersectProceduralEntry (see its declaration above).
+SHARED_INLINE bool traceProceduralEntry(IN(Ray) worldRay, uint instanceIndex, float tMin, INOUT(TriangleHit) hit) {
+    float t;
+    if (!intersectProceduralEntry(instanceIndex, worldRay, tMin, hit.t, t)) return false;
+    hit.t = t;
+    hit.instanceIndex = instanceIndex;
+    hit.triangleIndex = HIT_PROCEDURAL;
+    hit.barycentrics = vec2(0.0f);
+    return true;
+}
+
+// Tests the entries of one instance-BVH leaf: meshes and SDF volumes.
 SHARED_INLINE bool traceInstanceLeaf(IN(Ray) worldRay, IN(BvhNode) leaf, float tMin, uint cullMask, bool anyHit,
                                      INOUT(TriangleHit) hit) {
     bool found = false;
@@ -294,76 +312,91 @@ SHARED_INLINE bool traceInstanceLeaf(IN(Ray) worldRay, IN(BvhNode) leaf, float t
         uint instanceIndex = fetchInstanceIndex(leaf.first + k);
         GpuInstance instance = fetchInstance(instanceIndex);
         if ((instance.mask & cullMask) == 0u) continue;
-        if ((instance.mask & MASK_HYBRID_PROCEDURAL) != 0u) {
-            float t;
-            if (intersectProceduralEntry(instanceIndex, worldRay, tMin, hit.t, t)) {
-                hit.t = t;
-                hit.instanceIndex = instanceIndex;
-                hit.triangleIndex = HIT_PROCEDURAL;
-                hit.barycentrics = vec2(0.0f);
-                found = true;
-                if (anyHit) return true;
-            }
-            continue;
-        }
-        Ray objectRay = transformRay(instance.objectFromWorld, worldRay);
-        if (traceMeshBvh(objectRay, fetchMesh(instance.meshIndex), instanceIndex, tMin, anyHit, hit)) {
-            found = true;
-            if (anyHit) return true;
-        }
+        bool h = (instance.mask & MASK_HYBRID_PROCEDURAL) != 0u
+                     ? traceProceduralEntry(worldRay, instanceIndex, tMin, hit)
+                     : traceMeshEntry(worldRay, instanceIndex, instance, tMin, anyHit, hit);
+        found = found || h;
+        if (h && anyHit) return true;
     }
     return found;
 }
 
-// Walks the instance BVH in world space; hit.t starts at tMax and shrinks with each hit.
-SHARED_INLINE bool traceInstances(IN(Ray) worldRay, float tMin, float tMax, uint cullMask, bool anyHit,
-                                  OUT(TriangleHit) hit) {
-    hit.t = tMax;
-    hit.instanceIndex = BVH_INVALID_INDEX;
-    hit.triangleIndex = BVH_INVALID_INDEX;
-    hit.barycentrics = vec2(0.0f);
-    vec3 invDir = bvhSafeInverse(worldRay.direction);
-    BvhNode node = fetchInstanceNode(0u);
-    float tRoot;
-    if (isEmptyBvhRoot(node)) return false;
-    if (!intersectAabb(worldRay, invDir, node.lo, node.hi, tMin, hit.t, tRoot)) return false;
-    uint stackNode[BVH_STACK_SIZE];
-    float stackT[BVH_STACK_SIZE];
-    uint sp = 0u;
+// Tests only the mesh entries of a leaf. The hybrid pipelines look up triangles from inside an
+// SDF entry's intersection, where calling back into the procedural hook would be recursion.
+SHARED_INLINE bool traceTriangleLeaf(IN(Ray) worldRay, IN(BvhNode) leaf, float tMin, uint cullMask, bool anyHit,
+                                     INOUT(TriangleHit) hit) {
     bool found = false;
-    bool haveNode = true;
-    while (haveNode) {
-        if (node.count == 0u) {
-            ChildVisit visit = visitChildren(worldRay, invDir, node.first, fetchInstanceNode(node.first),
-                                             fetchInstanceNode(node.first + 1u), tMin, hit.t);
-            if (visit.hits == 2u && sp < BVH_STACK_SIZE) { // the guard never fails: depth <= BVH_MAX_DEPTH
-                stackNode[sp] = visit.farIndex;
-                stackT[sp] = visit.farT;
-                sp++;
-            }
-            if (visit.hits > 0u) {
-                node = visit.nearNode;
-                continue;
-            }
-        } else if (traceInstanceLeaf(worldRay, node, tMin, cullMask, anyHit, hit)) {
-            found = true;
-            if (anyHit) return true;
-        }
-        haveNode = false;
-        while (!haveNode && sp > 0u) {
-            sp--;
-            if (stackT[sp] <= bvhWidenFar(hit.t)) {
-                node = fetchInstanceNode(stackNode[sp]);
-                haveNode = true;
-            }
-        }
+    for (uint k = 0u; k < leaf.count; ++k) {
+        uint instanceIndex = fetchInstanceIndex(leaf.first + k);
+        GpuInstance instance = fetchInstance(instanceIndex);
+        if ((instance.mask & cullMask) == 0u || (instance.mask & MASK_HYBRID_PROCEDURAL) != 0u) continue;
+        bool h = traceMeshEntry(worldRay, instanceIndex, instance, tMin, anyHit, hit);
+        found = found || h;
+        if (h && anyHit) return true;
     }
     return found;
 }
+
+// The instance-BVH walk, instantiated once per leaf test (GLSL has no function pointers). The
+// stack guard never fails: build depth <= BVH_MAX_DEPTH. (No // comments inside the macro.)
+// Walks the instance BVH in world space; hit.t starts at tMax and shrinks with each hit.
+#define BVH_DEFINE_INSTANCE_WALK(WALK, LEAF) \
+SHARED_INLINE bool WALK(IN(Ray) worldRay, float tMin, float tMax, uint cullMask, bool anyHit, \
+                                  OUT(TriangleHit) hit) { \
+    hit.t = tMax; \
+    hit.instanceIndex = BVH_INVALID_INDEX; \
+    hit.triangleIndex = BVH_INVALID_INDEX; \
+    hit.barycentrics = vec2(0.0f); \
+    vec3 invDir = bvhSafeInverse(worldRay.direction); \
+    BvhNode node = fetchInstanceNode(0u); \
+    float tRoot; \
+    if (isEmptyBvhRoot(node)) return false; \
+    if (!intersectAabb(worldRay, invDir, node.lo, node.hi, tMin, hit.t, tRoot)) return false; \
+    uint stackNode[BVH_STACK_SIZE]; \
+    float stackT[BVH_STACK_SIZE]; \
+    uint sp = 0u; \
+    bool found = false; \
+    bool haveNode = true; \
+    while (haveNode) { \
+        if (node.count == 0u) { \
+            ChildVisit visit = visitChildren(worldRay, invDir, node.first, fetchInstanceNode(node.first), \
+                                             fetchInstanceNode(node.first + 1u), tMin, hit.t); \
+            if (visit.hits == 2u && sp < BVH_STACK_SIZE) { \
+                stackNode[sp] = visit.farIndex; \
+                stackT[sp] = visit.farT; \
+                sp++; \
+            } \
+            if (visit.hits > 0u) { \
+                node = visit.nearNode; \
+                continue; \
+            } \
+        } else if (LEAF(worldRay, node, tMin, cullMask, anyHit, hit)) { \
+            found = true; \
+            if (anyHit) return true; \
+        } \
+        haveNode = false; \
+        while (!haveNode && sp > 0u) { \
+            sp--; \
+            if (stackT[sp] <= bvhWidenFar(hit.t)) { \
+                node = fetchInstanceNode(stackNode[sp]); \
+                haveNode = true; \
+            } \
+        } \
+    } \
+    return found; \
+}
+
+BVH_DEFINE_INSTANCE_WALK(traceInstances, traceInstanceLeaf)
+BVH_DEFINE_INSTANCE_WALK(traceTriangleInstances, traceTriangleLeaf)
 
 // Closest hit over all instances whose mask shares a bit with cullMask, t in (tMin, tMax).
 SHARED_INLINE bool traceClosest(IN(Ray) worldRay, float tMin, float tMax, uint cullMask, OUT(TriangleHit) hit) {
     return traceInstances(worldRay, tMin, tMax, cullMask, false, hit);
+}
+
+// Closest triangle hit over the mesh entries only (SDF entries are skipped, not intersected).
+SHARED_INLINE bool traceTrianglesClosest(IN(Ray) worldRay, float tMin, float tMax, uint cullMask, OUT(TriangleHit) hit) {
+    return traceTriangleInstances(worldRay, tMin, tMax, cullMask, false, hit);
 }
 
 // Any hit in (tMin, tMax) (shadow rays); stops at the first triangle found.

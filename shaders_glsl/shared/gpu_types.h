@@ -12,6 +12,11 @@ SHARED_CONST uint MASK_TRIANGLE_OBJECT = 0x01u;
 SHARED_CONST uint MASK_HYBRID_TRIANGLES = 0x02u;
 SHARED_CONST uint MASK_HYBRID_PROCEDURAL = 0x04u;
 
+// What the procedural (SDF) entries of a frame do (FrameConstants::pipeline).
+SHARED_CONST uint PIPELINE_TRIANGLE = 0u; // no SDF entries
+SHARED_CONST uint PIPELINE_SDF = 1u;      // sphere-trace the blended field (SDF-only, or a hybrid's sdf pass)
+SHARED_CONST uint PIPELINE_HYBRID_A = 2u; // sphere-trace, look up the hybrid triangle, compose
+
 // Blend operators (FrameConstants::blendOperator).
 SHARED_CONST uint BLEND_QUADRATIC = 0u;
 SHARED_CONST uint BLEND_LSE = 1u;
@@ -103,7 +108,7 @@ struct FrameConstants {
     uint useFineGrid;   // 1: mesh fields sample the fine grid (SDF-only baseline), 0: the coarse one
     float compositionLower; // triangle/SDF separation below which the triangle is kept
     float compositionUpper; // separation above which the SDF is taken
-    uint pad0;
+    uint pipeline;          // PIPELINE_*: what an SDF entry's intersection does
 };
 
 // One output pixel: every AOV the EXR writer needs.

@@ -3,10 +3,12 @@
 // defines before this header:
 //   bool backendTraceClosest(Ray ray, float tMin, float tMax, uint mask, out TriangleHit hit);
 //   bool backendOccluded(Ray ray, float tMin, float tMax, uint mask);
-// A hit with triangleIndex == HIT_PROCEDURAL is an SDF surface (see sdf_trace.h).
+//   HybridHit backendHybridHit(); // Hybrid-A: the composition of the last closest SDF-entry hit
+// A hit with triangleIndex == HIT_PROCEDURAL is an SDF entry's surface (see sdf_trace.h, hybrid.h).
 #ifndef MELDRT_SHARED_RENDER_PIXEL_H
 #define MELDRT_SHARED_RENDER_PIXEL_H
 
+#include "hybrid.h"
 #include "sdf_trace.h"
 #include "shading.h"
 
@@ -16,13 +18,24 @@ SHARED_INLINE PixelAov renderPixel(IN(FrameConstants) fc, uvec2 pixel) {
     Ray ray = primaryRay(fc, pixel);
     TriangleHit hit;
     if (!backendTraceClosest(ray, 0.0f, RAY_TMAX, fc.cullMask, hit)) return missAov(fc);
-    bool sdf = hit.triangleIndex == HIT_PROCEDURAL;
-    SurfacePoint sp = sdf ? sdfSurface(fc, ray, hit) : triangleSurface(ray, hit);
+    float source = hit.triangleIndex == HIT_PROCEDURAL ? 1.0f : 0.0f;
+    SurfacePoint sp;
+    if (source == 0.0f) {
+        sp = triangleSurface(ray, hit);
+    } else if (fc.pipeline != PIPELINE_HYBRID_A) {
+        sp = sdfSurface(fc, ray, hit);
+    } else {
+        HybridHit h = backendHybridHit();
+        source = h.alpha;
+        // All triangle: shade exactly as the triangle pass does (isolated instances match it).
+        if (source == 0.0f) hit = hybridTriangleHit(h);
+        sp = source == 0.0f ? triangleSurface(ray, hit) : hybridSurface(fc, ray, hit.instanceIndex, h);
+    }
     bool lit = facesLight(fc, sp);
     // SDF surfaces need a larger offset: the shadow ray must start outside the hit tolerance.
-    float offset = sdf ? 8.0f * SPHERE_TRACE_EPSILON : 0.0f;
+    float offset = source > 0.0f ? 8.0f * SPHERE_TRACE_EPSILON : 0.0f;
     if (lit && fc.shadows != 0u) lit = !backendOccluded(shadowRay(fc, sp, offset), 0.0f, RAY_TMAX, fc.shadowMask);
-    return shadeSurface(fc, hit.t, sp, lit, sdf ? 1.0f : 0.0f);
+    return shadeSurface(fc, hit.t, sp, lit, source);
 }
 
 MELDRT_NAMESPACE_END

@@ -39,10 +39,48 @@ BvhNode fetchProximityNode(uint i) { return proximityNodes[i]; }
 uint fetchProximityIndex(uint i) { return proximityIndices[i]; }
 GpuBox fetchInstanceBounds(uint i) { return instanceBounds[i]; }
 
-#include "sdf_trace.h"
+#include "bvh_traversal.h"
+
+#ifdef MELDRT_RT_STAGE
+layout(set = 0, binding = BINDING_TLAS) uniform accelerationStructureEXT tlas;
+
+// Nearest hybrid triangle on (tMin, tMax): an inline ray query restricted to their mask.
+bool backendHybridTriangle(Ray ray, float tMin, float tMax, out TriangleHit hit) {
+    rayQueryEXT rq;
+    rayQueryInitializeEXT(rq, tlas, gl_RayFlagsOpaqueEXT, MASK_HYBRID_TRIANGLES, ray.origin, tMin, ray.direction, tMax);
+    while (rayQueryProceedEXT(rq)) {
+    }
+    hit.t = tMax;
+    hit.instanceIndex = BVH_INVALID_INDEX;
+    hit.triangleIndex = BVH_INVALID_INDEX;
+    hit.barycentrics = vec2(0.0);
+    if (rayQueryGetIntersectionTypeEXT(rq, true) != gl_RayQueryCommittedIntersectionTriangleEXT) return false;
+    hit.t = rayQueryGetIntersectionTEXT(rq, true);
+    hit.instanceIndex = uint(rayQueryGetIntersectionInstanceCustomIndexEXT(rq, true));
+    hit.triangleIndex = fetchMesh(fetchInstance(hit.instanceIndex).meshIndex).triangleOffset +
+                        uint(rayQueryGetIntersectionPrimitiveIndexEXT(rq, true));
+    hit.barycentrics = rayQueryGetIntersectionBarycentricsEXT(rq, true);
+    return true;
+}
+#else
+// Nearest hybrid triangle on (tMin, tMax): our BVH walk over the mesh entries of that mask.
+bool backendHybridTriangle(Ray ray, float tMin, float tMax, out TriangleHit hit) {
+    return traceTrianglesClosest(ray, tMin, tMax, MASK_HYBRID_TRIANGLES, hit);
+}
+#endif
+
+#include "hybrid.h"
+
+// The hybrid result of the closest SDF entry accepted so far by the BVH walk (compute backend):
+// each accepted hit is closer than the ones before, so the last one written is the closest.
+HybridHit g_hybridHit;
 
 bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, out float tHit) {
-    return intersectSdfEntry(frame, entry, worldRay, tMin, tMax, tHit);
+    if (frame.pipeline != PIPELINE_HYBRID_A) return intersectSdfEntry(frame, entry, worldRay, tMin, tMax, tHit);
+    HybridHit h;
+    if (!intersectHybridEntry(frame, entry, worldRay, tMin, tMax, tHit, h)) return false;
+    g_hybridHit = h;
+    return true;
 }
 
 #endif

@@ -2,13 +2,13 @@
 #ifndef MELDRT_RT_COMMON_GLSL
 #define MELDRT_RT_COMMON_GLSL
 
+#define MELDRT_RT_STAGE
 #include "resources.glsl"
-
-layout(set = 0, binding = BINDING_TLAS) uniform accelerationStructureEXT tlas;
 
 struct HitPayload {
     TriangleHit hit;
     uint found;
+    HybridHit hybrid; // Hybrid-A: the composition of the SDF entry that was hit
 };
 
 #endif

@@ -21,7 +21,7 @@ MELDRT_NAMESPACE_BEGIN
 
 // Model meshes are normalised into this cube (and primitives fit in it), so every object
 // surface lies inside [-0.4, 0.4]^3 although grids cover [-0.5, 0.5]^3.
-SHARED_CONST float SDF_MODEL_HALF_EXTENT = 0.4f;
+SHARED_CONST float SDF_MODEL_HALF_EXTENT = MODEL_HALF_EXTENT;
 
 #ifdef __cplusplus
 float fetchGridValue(uint i);

@@ -94,9 +94,17 @@ for f in "$models/IndexOutOfRange/IndexOutOfRange.gltf" "$models/IndexOutOfRange
 done
 [ -e "$tmp/x.exr" ] && { echo "FAIL: a failed render left $tmp/x.exr"; failures=$((failures + 1)); }
 
-# --- not built yet: exit 1, says so ---
+# --- not built yet: exit 1, says so; passes a pipeline does not have: exit 2 ---
 expect 1 "not implemented" "$meldrt" render "$src/scenes/default.json" -o "$tmp/x.exr" --pipeline hybrid-b
-expect 1 "not implemented" "$meldrt" render "$src/scenes/default.json" -o "$tmp/x.exr" --pass all
+expect 2 "no SDF pass" "$meldrt" render "$src/scenes/default.json" -o "$tmp/x.exr" --pipeline triangle --pass all
+
+# --- --pass all: one EXR per pass and a contact sheet ---
+expect 0 "wrote" "$meldrt" render "$src/scenes/default.json" -o "$tmp/all/d.exr" --pipeline hybrid-a --pass all \
+  --size 96x54 --validation
+for p in triangle sdf composite sdf-only; do
+  [ -s "$tmp/all/d_$p.exr" ] || { echo "FAIL: --pass all did not write d_$p.exr"; failures=$((failures + 1)); }
+done
+[ -s "$tmp/all/d_sheet.png" ] || { echo "FAIL: --pass all did not write the contact sheet"; failures=$((failures + 1)); }
 
 # --- a real render on each backend ---
 expect 0 "backend:" "$meldrt" info

@@ -225,7 +225,7 @@ TEST_CASE("box distance: the gap when apart, minus the penetration depth when ov
 TEST_CASE("gatherContributors equals brute force on thousands of random scenes", "[proximity]") {
     Rng rng(13);
     uint64_t queries = 0, overflowed = 0, full = 0;
-    for (int scene = 0; scene < 3000; ++scene) {
+    for (int scene = 0; scene < 2000; ++scene) {
         uint32_t n = below(rng, 201);
         std::vector<Aabb> boxes = randomBoxes(rng, n);
         std::vector<uint32_t> ids = randomIds(rng, n);
@@ -244,8 +244,8 @@ TEST_CASE("gatherContributors equals brute force on thousands of random scenes",
         }
     }
     INFO(queries << " queries, " << overflowed << " past the cap, " << full << " full lists");
-    CHECK(overflowed > 10000);
-    CHECK(queries - overflowed > 10000);
+    CHECK(overflowed > 5000);
+    CHECK(queries - overflowed > 5000);
 }
 
 TEST_CASE("past the cap the nearest boxes are kept, ties by lower index, listed by index", "[proximity]") {

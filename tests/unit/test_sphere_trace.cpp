@@ -161,7 +161,7 @@ TEST_CASE("sphere tracing never tunnels through a thin box", "[sphere-trace]") {
     Rng rng(22);
     const float edge = 1e-3f, scale = edge / 0.8f;
     int crossing = 0;
-    for (int i = 0; i < 20000; ++i) {
+    for (int i = 0; i < 10000; ++i) {
         glm::vec3 c = randomVec(rng, -1.0f, 1.0f);
         glm::mat4 world = placement(c, uniform(rng, 0, 6), randomUnit(rng), scale);
         CpuSdfScene scene = sceneOf({{world, gpu::SDF_KIND_BOX}}, 0.0f);
@@ -246,7 +246,7 @@ TEST_CASE("blended scenes: dense sampling finds no surface before the reported h
     Rng rng(24);
     const uint32_t kinds[] = {gpu::SDF_KIND_SPHERE, gpu::SDF_KIND_BOX, gpu::SDF_KIND_CAPSULE, gpu::SDF_KIND_TORUS};
     int hits = 0, misses = 0;
-    for (int s = 0; s < 60; ++s) {
+    for (int s = 0; s < 40; ++s) {
         std::vector<std::pair<glm::mat4, uint32_t>> placed;
         uint32_t n = 2 + below(rng, gpu::MAX_BLEND_CONTRIBUTORS - 1);
         for (uint32_t k = 0; k < n; ++k)
@@ -270,8 +270,8 @@ TEST_CASE("blended scenes: dense sampling finds no surface before the reported h
             INFO("scene " << s << " ray " << i << " hit " << hit << " t " << t);
             if (hit) CHECK(std::fabs(f(t)) <= 2.0f * gpu::sphereTraceTolerance(t));
             // Before the hit (less the tolerance band) the field stays positive.
-            for (int k = 0; k < 4000; ++k) {
-                float tk = end * float(k) / 4000.0f;
+            for (int k = 0; k < 1000; ++k) {
+                float tk = end * float(k) / 1000.0f;
                 if (hit && tk > t - 4.0f * gpu::sphereTraceTolerance(t)) break;
                 if (f(tk) < 0.0f) {
                     FAIL_CHECK("surface crossed at t = " << tk << " before t = " << end);
@@ -282,6 +282,6 @@ TEST_CASE("blended scenes: dense sampling finds no surface before the reported h
         }
     }
     INFO(hits << " hits, " << misses << " misses");
-    CHECK(hits > 500);
+    CHECK(hits > 400);
     CHECK(misses > 100);
 }

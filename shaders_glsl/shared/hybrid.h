@@ -1,0 +1,132 @@
+// Hybrid-A for one SDF entry (thesis 3.3): clip the ray to the entry's padded box, find the
+// nearest hybrid triangle on that segment, sphere-trace the blended coarse field, and let the
+// composition policy (composition.h) decide. Shared by the rt intersection shader, the compute
+// BVH walk and the C++ reference.
+//
+// The includer defines, besides the fetch functions of sdf_trace.h:
+//   bool backendHybridTriangle(Ray ray, float tMin, float tMax, out TriangleHit hit);
+// the nearest triangle of mask MASK_HYBRID_TRIANGLES on (tMin, tMax): a ray query on rt, the
+// triangle-only BVH walk on compute.
+#ifndef MELDRT_SHARED_HYBRID_H
+#define MELDRT_SHARED_HYBRID_H
+
+#include "composition.h"
+#include "sdf_trace.h"
+
+MELDRT_NAMESPACE_BEGIN
+
+// What the shading needs of a hybrid entry's result. alpha == 0: exactly the triangle hit
+// (shaded as such); alpha == 1: exactly the SDF surface at tSdf; between: both, mixed.
+struct HybridHit {
+    float t;       // composite distance
+    float alpha;   // composition weight of the SDF (the `source` channel)
+    float tSdf;    // SDF hit distance (when alpha > 0)
+    uint triEntry; // entry of the triangle candidate, BVH_INVALID_INDEX if none
+    uint triIndex;
+    vec2 bary;
+};
+
+// How much blending moved the surface at p: the entry's own field there minus the blended one
+// (0 exactly for an entry whose only contributor is itself).
+SHARED_INLINE float blendInfluence(IN(GpuInstance) inst, IN(vec3) p, float blended) {
+    float own = contributorDistance(inst, fetchSdfObject(inst.objectIndex), instanceObjectPoint(inst, p), false);
+    return own - blended;
+}
+
+SHARED_INLINE Candidate triangleCandidate(IN(Ray) ray, bool valid, IN(TriangleHit) tri) {
+    Candidate c;
+    c.valid = valid;
+    c.t = tri.t;
+    c.normal = vec3(0.0f);
+    c.color = vec3(0.0f);
+    if (valid) {
+        SurfacePoint sp = triangleSurface(ray, tri);
+        c.normal = sp.shadingNormal;
+        c.color = sp.albedo;
+    }
+    return c;
+}
+
+SHARED_INLINE bool intersectHybridEntry(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
+                                        OUT(float) tHit, OUT(HybridHit) h) {
+    tHit = tMax;
+    h.t = tMax;
+    h.alpha = 0.0f;
+    h.tSdf = tMax;
+    h.triEntry = BVH_INVALID_INDEX;
+    h.triIndex = BVH_INVALID_INDEX;
+    h.bary = vec2(0.0f);
+    GpuInstance inst = fetchInstance(entry);
+    float t0;
+    float t1;
+    // The candidates come from the whole clipped segment, not from (tMin, tMax): tMax is the
+    // closest hit found so far, which depends on each backend's traversal order, and cutting
+    // the segment there could drop a candidate and change the composition.
+    if (!clipToSdfEntry(inst, fc.blendRadius, worldRay, tMin, RAY_TMAX, t0, t1)) return false;
+    TriangleHit tri;
+    bool triValid = backendHybridTriangle(worldRay, t0, t1, tri);
+    ContributorList list = gatherContributors(entry);
+    float tS;
+    bool sdfValid = sphereTrace(worldRay, t0, t1, list, fc.blendOperator, fc.blendRadius, false, tS);
+    Candidate sdf;
+    sdf.valid = sdfValid;
+    sdf.t = tS;
+    sdf.normal = vec3(0.0f);
+    sdf.color = vec3(0.0f);
+    float influence = 0.0f;
+    if (sdfValid) {
+        vec3 p = worldRay.origin + tS * worldRay.direction;
+        FieldSample s = evalBlendedField(p, list, fc.blendOperator, fc.blendRadius, false);
+        sdf.normal = s.normal;
+        sdf.color = s.color;
+        influence = blendInfluence(inst, p, s.distance);
+    }
+    Composite c = composeHit(triangleCandidate(worldRay, triValid, tri), sdf, influence, fc.compositionLower,
+                             fc.compositionUpper);
+    if (!c.valid || !(c.t < tMax)) return false;
+    tHit = c.t;
+    h.t = c.t;
+    h.alpha = c.source;
+    h.tSdf = tS;
+    if (triValid) {
+        h.triEntry = tri.instanceIndex;
+        h.triIndex = tri.triangleIndex;
+        h.bary = tri.barycentrics;
+    }
+    return true;
+}
+
+// The triangle hit a hybrid result stands for when it is all triangle (alpha == 0).
+SHARED_INLINE TriangleHit hybridTriangleHit(IN(HybridHit) h) {
+    TriangleHit tri;
+    tri.t = h.t;
+    tri.instanceIndex = h.triEntry;
+    tri.triangleIndex = h.triIndex;
+    tri.barycentrics = h.bary;
+    return tri;
+}
+
+// Surface of a hybrid result: the triangle's, the SDF's, or the two mixed by alpha.
+SHARED_INLINE SurfacePoint hybridSurface(IN(FrameConstants) fc, IN(Ray) ray, uint entry, IN(HybridHit) h) {
+    TriangleHit sdfHit;
+    sdfHit.t = h.tSdf;
+    sdfHit.instanceIndex = entry;
+    sdfHit.triangleIndex = HIT_PROCEDURAL;
+    sdfHit.barycentrics = vec2(0.0f);
+    SurfacePoint s = sdfSurface(fc, ray, sdfHit);
+    if (h.alpha >= 1.0f || h.triEntry == BVH_INVALID_INDEX) {
+        s.position = ray.origin + h.t * ray.direction;
+        return s;
+    }
+    SurfacePoint t = triangleSurface(ray, hybridTriangleHit(h));
+    SurfacePoint m;
+    m.position = ray.origin + h.t * ray.direction;
+    m.shadingNormal = normalize(mix(t.shadingNormal, s.shadingNormal, h.alpha));
+    m.geometricNormal = m.shadingNormal;
+    m.albedo = mix(t.albedo, s.albedo, h.alpha);
+    return m;
+}
+
+MELDRT_NAMESPACE_END
+
+#endif

@@ -1,0 +1,95 @@
+// Hybrid-A: isolation (exactly the triangle pass), blending (the source channel), and the
+// backends against each other and the C++ reference.
+#include "gpu_test_util.h"
+
+#include "frame/cpu_reference.h"
+#include "render/renderer.h"
+#include "shared/shading.h"
+
+#include <catch2/generators/catch_generators.hpp>
+
+#include <cmath>
+
+using namespace meldrt;
+using namespace meldrt::test;
+
+namespace {
+
+Scene loadTestScene(const std::string& name) {
+    return loadScene(sourceDir() / "tests/image/scenes" / (name + ".json"));
+}
+
+AovImage render(BackendKind backend, const Scene& scene, PipelineKind pipeline) {
+    Context ctx({backend, true});
+    Renderer renderer(ctx, scene);
+    AovImage image = renderer.render({scene.render.width, scene.render.height, 0.0f, pipeline});
+    CHECK(ctx.validationMessageCount() == 0);
+    return image;
+}
+
+bool same(float a, float b) { return a == b || (std::isnan(a) && std::isnan(b)); }
+
+} // namespace
+
+// No instance is within blend reach of another: the composite must be the triangle pass on
+// every pixel and channel (compared exactly), silhouettes included.
+TEST_CASE("Hybrid-A renders isolated instances exactly like the triangle pass", "[gpu][hybrid-a]") {
+    std::string name = GENERATE("isolated", "isolated_closeup");
+    Scene scene = loadTestScene(name);
+    for (BackendKind backend : testBackends()) {
+        AovImage hybrid = render(backend, scene, PipelineKind::HybridA);
+        AovImage tri = render(backend, scene, PipelineKind::Triangle);
+        uint64_t differing = 0, hits = 0, sdf = 0;
+        for (size_t i = 0; i < hybrid.pixels.size(); ++i) {
+            const gpu::PixelAov &a = hybrid.pixels[i], &b = tri.pixels[i];
+            bool eq = same(a.depth, b.depth) && a.color == b.color && a.normal == b.normal && a.source == b.source;
+            differing += eq ? 0 : 1;
+            hits += std::isfinite(a.depth) ? 1 : 0;
+            sdf += a.source != 0.0f ? 1 : 0;
+        }
+        INFO(name << " on " << toString(backend) << ": " << differing << " differing pixels, " << hits << " hits");
+        if (differing) writeDiffPng(outputDir() / (name + "-" + toString(backend) + "-isolation-diff.png"), hybrid, tri);
+        CHECK(differing == 0);
+        CHECK(sdf == 0);
+        CHECK(hits > hybrid.pixels.size() / 2);
+    }
+}
+
+// Where the ball and the crate nearly touch, the composite shows the blended bridge
+// (source 1 or interpolating); on their far sides it shows the triangles (source 0).
+TEST_CASE("Hybrid-A shows the SDF on the bridge and triangles on the far sides", "[gpu][hybrid-a]") {
+    Scene scene = loadTestScene("hybrid_bridge");
+    FrameDesc desc{scene.render.width, scene.render.height, 0.0f, PipelineKind::HybridA};
+    gpu::FrameConstants fc = makeFrameConstants(scene, desc);
+    for (BackendKind backend : testBackends()) {
+        AovImage image = render(backend, scene, PipelineKind::HybridA);
+        uint32_t bridge = 0, bridgeSdf = 0, far = 0, farSdf = 0;
+        for (uint32_t y = 0; y < desc.height; ++y)
+            for (uint32_t x = 0; x < desc.width; ++x) {
+                const gpu::PixelAov& px = image.at(x, y);
+                if (!std::isfinite(px.depth)) continue;
+                gpu::Ray ray = gpu::primaryRay(fc, glm::uvec2(x, y));
+                glm::vec3 p = ray.origin + px.depth * ray.direction;
+                if (p.y < -0.4f) continue; // the floor
+                if (std::abs(p.x + 0.03f) < 0.04f) bridge++, bridgeSdf += px.source > 0.0f ? 1 : 0;
+                if (p.x < -0.55f || p.x > 0.5f) far++, farSdf += px.source > 0.0f ? 1 : 0;
+            }
+        writePng(outputDir() / (std::string("hybrid_bridge-") + toString(backend) + ".png"), image);
+        INFO(toString(backend) << ": bridge " << bridgeSdf << "/" << bridge << " SDF, far sides " << farSdf << "/" << far);
+        CHECK(bridge > 20);
+        CHECK(bridgeSdf > bridge / 2);
+        CHECK(far > 200);
+        CHECK(farSdf == 0);
+    }
+}
+
+TEST_CASE("Hybrid-A composites agree between the backends and with the C++ reference", "[gpu][hybrid-a]") {
+    std::string name = GENERATE("hybrid_bridge", "sdf_default");
+    Scene scene = loadTestScene(name);
+    CompareTolerance tol;
+    tol.maxFailingFraction = 2e-3;
+    AovImage reference = renderReference(scene, {scene.render.width, scene.render.height, 0.0f, PipelineKind::HybridA});
+    for (BackendKind backend : testBackends())
+        requireSimilar(render(backend, scene, PipelineKind::HybridA), reference,
+                       name + "-hybrid-a-" + toString(backend) + "-vs-cpu", tol);
+}
