@@ -108,7 +108,7 @@ int runRender(const RenderOptions& opt) {
             tiles.push_back({images[i].caption, &frames[i]});
         }
         writeContactSheet(opt.png.empty() ? withSuffix(opt.output, "sheet", ".png") : opt.png, tiles,
-                          uint32_t(std::min<size_t>(3, tiles.size())));
+                          uint32_t(tiles.size() == 4 ? 2 : std::min<size_t>(3, tiles.size())));
     }
     std::fprintf(stderr, "meldrt: wrote %s (%ux%u, pipeline %s, pass %s, backend %s)\n",
                  opt.pass == PassKind::All ? withSuffix(opt.output, "*", ".exr").string().c_str() : opt.output.string().c_str(),
