@@ -189,7 +189,7 @@ TEST_CASE("omitted optional fields take the documented defaults", "[scene]") {
     CHECK(s.light.ambient == defaults.light.ambient);
     CHECK(s.light.shadows);
     CHECK(s.blend.op == BlendOperator::Quadratic);
-    CHECK(s.blend.radius == 0.1f);
+    CHECK(s.blend.radius == 0.18f);
     CHECK_FALSE(s.composition.lower);
     CHECK_FALSE(s.composition.upper);
     CHECK(s.pipeline == PipelineKind::Triangle);
@@ -448,7 +448,7 @@ TEST_CASE("the repository's default scene loads", "[scene]") {
     CHECK(s.render.height == 288);
     CHECK(s.pipeline == PipelineKind::Triangle);
     CHECK(s.blend.op == BlendOperator::Quadratic);
-    CHECK(s.blend.radius == 0.1f);
+    CHECK(s.blend.radius == 0.18f);
     CHECK(s.objects.size() >= 4);
     bool animated = false;
     for (const Instance& i : s.instances) animated = animated || i.animation.type == Animation::Type::Oscillate;
