@@ -189,7 +189,7 @@ TEST_CASE("omitted optional fields take the documented defaults", "[scene]") {
     CHECK(s.light.ambient == defaults.light.ambient);
     CHECK(s.light.shadows);
     CHECK(s.blend.op == BlendOperator::Quadratic);
-    CHECK(s.blend.radius == 0.18f);
+    CHECK(s.blend.radius == 0.1f);
     CHECK_FALSE(s.composition.lower);
     CHECK_FALSE(s.composition.upper);
     CHECK(s.pipeline == PipelineKind::Triangle);
