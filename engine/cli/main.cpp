@@ -8,6 +8,7 @@
 #include "io/png_io.h"
 #include "render/renderer.h"
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -74,6 +75,18 @@ std::vector<PassImage> passImages(const FrameDesc& base, PassKind pass) {
             {"composite", "Hybrid-A composite", base}, {"sdf-only", "SDF-only 256^3", fine}};
 }
 
+// False-colour view of the `source` channel for the contact sheet: blue triangle, orange SDF,
+// in between where the composition interpolates; black where the ray missed.
+AovImage sourceMask(const AovImage& image) {
+    AovImage out = image;
+    for (gpu::PixelAov& px : out.pixels) {
+        glm::vec3 c = std::isfinite(px.depth) ? glm::mix(glm::vec3(0.05f, 0.1f, 0.35f), glm::vec3(1.0f, 0.35f, 0.0f), px.source)
+                                               : glm::vec3(0.0f);
+        px.color = glm::vec4(c, 1.0f);
+    }
+    return out;
+}
+
 std::filesystem::path withSuffix(const std::filesystem::path& file, const std::string& suffix, const std::string& ext) {
     return file.parent_path() / (file.stem().string() + "_" + suffix + ext);
 }
@@ -107,12 +120,19 @@ int runRender(const RenderOptions& opt) {
             writeExr(withSuffix(opt.output, images[i].name, ".exr"), frames[i]);
             tiles.push_back({images[i].caption, &frames[i]});
         }
+        AovImage mask;
+        if (desc.pipeline == PipelineKind::HybridA) {
+            mask = sourceMask(frames[2]);
+            tiles.push_back({"composite source: blue tri, orange SDF", &mask});
+        }
         writeContactSheet(opt.png.empty() ? withSuffix(opt.output, "sheet", ".png") : opt.png, tiles,
-                          uint32_t(tiles.size() == 4 ? 2 : std::min<size_t>(3, tiles.size())));
+                          uint32_t(std::min<size_t>(3, tiles.size())));
     }
-    std::fprintf(stderr, "meldrt: wrote %s (%ux%u, pipeline %s, pass %s, backend %s)\n",
-                 opt.pass == PassKind::All ? withSuffix(opt.output, "*", ".exr").string().c_str() : opt.output.string().c_str(),
-                 desc.width, desc.height, toString(desc.pipeline), toString(opt.pass), toString(ctx.backend()));
+    std::string written = opt.pass == PassKind::All ? withSuffix(opt.output, "*", ".exr").string() : opt.output.string();
+    if (opt.pass == PassKind::All) written += " and " + (opt.png.empty() ? withSuffix(opt.output, "sheet", ".png") : opt.png).string();
+    else if (!opt.png.empty()) written += " and " + opt.png.string();
+    std::fprintf(stderr, "meldrt: wrote %s (%ux%u, pipeline %s, pass %s, backend %s)\n", written.c_str(), desc.width,
+                 desc.height, toString(desc.pipeline), toString(opt.pass), toString(ctx.backend()));
     return 0;
 }
 
