@@ -18,11 +18,11 @@
 #include <climits>
 #include <cstddef>
 #include <cstring>
-#include <fcntl.h>
 #include <fstream>
 #include <string>
 #include <system_error>
-#include <unistd.h>
+
+#include "core/platform.h"
 
 namespace meldrt {
 namespace fs = std::filesystem;
@@ -32,20 +32,9 @@ namespace {
 // Unique per process and call, so concurrent writers (threads or processes) never share a temp.
 fs::path temporaryPathFor(const fs::path& file) {
     static std::atomic<uint64_t> counter{0};
-    std::string name = "." + file.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+    std::string name = "." + file.filename().string() + ".tmp-" + std::to_string(currentProcessId()) + "-" +
                        std::to_string(counter.fetch_add(1));
     return file.parent_path() / name;
-}
-
-// Flushes the data to disk before the rename, so that after a power loss the name points to
-// either the old or the complete new file, never to an empty one.
-void syncFile(const fs::path& path) {
-    int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) throw std::system_error(errno, std::generic_category(), "cannot reopen temporary file");
-    int rc = ::fsync(fd);
-    int err = errno;
-    ::close(fd);
-    if (rc != 0) throw std::system_error(err, std::generic_category(), "fsync failed");
 }
 
 void requireOutputDirectory(const fs::path& file) {
@@ -156,7 +145,7 @@ void writeFileAtomically(const fs::path& file, const std::function<void(const fs
     const fs::path temp = temporaryPathFor(file);
     try {
         write(temp);
-        syncFile(temp);
+        syncFileToDisk(temp);
         fs::rename(temp, file);
     } catch (const std::exception& e) {
         std::error_code ignored;
