@@ -26,6 +26,8 @@
 #include <string>
 #include <vector>
 
+#include "../common/test_random.h"
+
 using namespace meldrt;
 using namespace meldrt::test;
 
@@ -47,20 +49,6 @@ constexpr float kDistanceTol = 1e-5f;
 constexpr float kNormalTol = 1e-4f;
 constexpr float kTraceTol = 1e-4f;
 constexpr float kTraceBound = (gpu::SPHERE_TRACE_PROBE + 1.0f) * gpu::SPHERE_TRACE_EPSILON;
-
-using Rng = std::mt19937;
-float uniform(Rng& rng, float lo, float hi) { return std::uniform_real_distribution<float>(lo, hi)(rng); }
-uint32_t below(Rng& rng, uint32_t n) { return std::uniform_int_distribution<uint32_t>(0, n - 1)(rng); }
-glm::vec3 randomVec(Rng& rng, float lo, float hi) {
-    return glm::vec3(uniform(rng, lo, hi), uniform(rng, lo, hi), uniform(rng, lo, hi));
-}
-glm::vec3 randomUnit(Rng& rng) {
-    for (;;) {
-        glm::vec3 v = randomVec(rng, -1.0f, 1.0f);
-        float l = glm::length(v);
-        if (l > 0.05f && l <= 1.0f) return v / l;
-    }
-}
 
 // 32-bit words of one test input or output: floats as their bit patterns.
 struct Words {

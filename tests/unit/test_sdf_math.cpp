@@ -21,26 +21,13 @@
 #include <random>
 #include <vector>
 
+#include "../common/test_random.h"
+
 using namespace meldrt;
 
 namespace {
 
-using Rng = std::mt19937;
-
-float uniform(Rng& rng, float lo, float hi) { return std::uniform_real_distribution<float>(lo, hi)(rng); }
-uint32_t below(Rng& rng, uint32_t n) { return std::uniform_int_distribution<uint32_t>(0, n - 1)(rng); }
-
-glm::vec3 randomVec(Rng& rng, float lo, float hi) {
-    return glm::vec3(uniform(rng, lo, hi), uniform(rng, lo, hi), uniform(rng, lo, hi));
-}
-
-glm::vec3 randomUnit(Rng& rng) {
-    for (;;) {
-        glm::vec3 v = randomVec(rng, -1.0f, 1.0f);
-        float l = glm::length(v);
-        if (l > 0.05f && l <= 1.0f) return v / l;
-    }
-}
+using namespace meldrt::test;
 
 glm::mat4 randomTransform(Rng& rng, float spread, float minScale, float maxScale) {
     glm::mat4 m = glm::translate(glm::mat4(1.0f), randomVec(rng, -spread, spread));
