@@ -1,6 +1,7 @@
 #include "frame/frame_setup.h"
 
 #include "core/error.h"
+#include "sdf/cpu_sdf_data.h"
 #include "shared/composition.h"
 
 #include <algorithm>
@@ -136,9 +137,7 @@ FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, cons
         if (mask == gpu::MASK_HYBRID_PROCEDURAL) {
             float pad = scene.blend.radius / frame.entries.back().scale;
             entryBoxes.push_back(instanceWorldBounds(world, paddedCube(pad)));
-            Aabb padded = transformAabb(world, paddedCube(0.0f));
-            padded.lo -= glm::vec3(scene.blend.radius);
-            padded.hi += glm::vec3(scene.blend.radius);
+            Aabb padded = paddedFieldBounds(world, scene.blend.radius);
             frame.entryBounds.push_back(toGpuBox(padded));
             paddedBoxes.push_back(padded);
             proceduralIds.push_back(entry);

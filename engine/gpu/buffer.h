@@ -4,6 +4,7 @@
 
 #include "gpu/context.h"
 
+#include <algorithm>
 #include <cstring>
 #include <vector>
 
@@ -55,6 +56,14 @@ Buffer makeStorageBuffer(Context& ctx, const std::vector<T>& v, MemoryCategory c
     Buffer b(ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | extraUsage, category);
     b.upload(v);
     return b;
+}
+
+// Per-frame data: refills `buffer` when it is large enough, reallocates it only when it grows.
+template <class T>
+void refillStorageBuffer(Context& ctx, Buffer& buffer, const std::vector<T>& v, MemoryCategory category) {
+    VkDeviceSize bytes = std::max<VkDeviceSize>(sizeof(T), v.size() * sizeof(T));
+    if (!buffer || buffer.size() < bytes) buffer = Buffer(ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, category);
+    buffer.upload(v);
 }
 
 } // namespace meldrt

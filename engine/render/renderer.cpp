@@ -109,12 +109,12 @@ struct Renderer::Impl {
     }
 
     void uploadFrame(const FrameData& frame) {
-        entries = makeStorageBuffer(ctx, frame.entries, MemoryCategory::Other);
-        entryNodes = makeStorageBuffer(ctx, frame.entryBvh.nodes, MemoryCategory::AccelStructures);
-        entryIndices = makeStorageBuffer(ctx, frame.entryBvh.indices, MemoryCategory::AccelStructures);
-        entryBounds = makeStorageBuffer(ctx, frame.entryBounds, MemoryCategory::ProximityBvh);
-        proximityNodes = makeStorageBuffer(ctx, frame.proximity.nodes, MemoryCategory::ProximityBvh);
-        proximityIndices = makeStorageBuffer(ctx, frame.proximity.indices, MemoryCategory::ProximityBvh);
+        refillStorageBuffer(ctx, entries, frame.entries, MemoryCategory::Other);
+        refillStorageBuffer(ctx, entryNodes, frame.entryBvh.nodes, MemoryCategory::AccelStructures);
+        refillStorageBuffer(ctx, entryIndices, frame.entryBvh.indices, MemoryCategory::AccelStructures);
+        refillStorageBuffer(ctx, entryBounds, frame.entryBounds, MemoryCategory::ProximityBvh);
+        refillStorageBuffer(ctx, proximityNodes, frame.proximity.nodes, MemoryCategory::ProximityBvh);
+        refillStorageBuffer(ctx, proximityIndices, frame.proximity.indices, MemoryCategory::ProximityBvh);
         if (rt) tlas = buildTlas(ctx, tlasEntries(frame), tlasInstances);
         VkDeviceSize outBytes = VkDeviceSize(frame.constants.width) * frame.constants.height * sizeof(gpu::PixelAov);
         if (!output || output.size() < outBytes)

@@ -29,7 +29,7 @@ CpuSdfData::Bind::Bind(const CpuSdfData& data) : previous_(tlSdf) { tlSdf = &dat
 CpuSdfData::Bind::~Bind() { tlSdf = previous_; }
 
 Aabb paddedFieldBounds(const glm::mat4& worldFromObject, float pad) {
-    const float h = gpu::SDF_MODEL_HALF_EXTENT;
+    const float h = gpu::MODEL_HALF_EXTENT;
     Aabb box = transformAabb(worldFromObject, Aabb{glm::vec3(-h), glm::vec3(h)});
     box.lo -= glm::vec3(pad);
     box.hi += glm::vec3(pad);

@@ -19,10 +19,6 @@
 
 MELDRT_NAMESPACE_BEGIN
 
-// Model meshes are normalised into this cube (and primitives fit in it), so every object
-// surface lies inside [-0.4, 0.4]^3 although grids cover [-0.5, 0.5]^3.
-SHARED_CONST float SDF_MODEL_HALF_EXTENT = MODEL_HALF_EXTENT;
-
 #ifdef __cplusplus
 float fetchGridValue(uint i);
 GpuSdfObject fetchSdfObject(uint objectIndex);
@@ -64,7 +60,7 @@ SHARED_INLINE float sampleGrid(uint offset, uint n, IN(vec3) p) {
     vec3 q = clamp(p, vec3(-hi), vec3(hi));
     float v = sampleGridInside(offset, n, q);
     if (q == p) return v;
-    return max(sdfBoxDistance(p, vec3(SDF_MODEL_HALF_EXTENT)), v - length(p - q));
+    return max(sdfBoxDistance(p, vec3(MODEL_HALF_EXTENT)), v - length(p - q));
 }
 
 // The grid an object is sampled on: the fine one when asked for and present, else the coarse.

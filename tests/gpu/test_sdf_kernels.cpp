@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "../common/sdf_test_objects.h"
 #include "../common/test_random.h"
 
 using namespace meldrt;
@@ -141,16 +142,6 @@ struct Tally {
 };
 
 // ---------------------------------------------------------------- scenes
-
-std::vector<gpu::GpuSdfObject> kindObjects() {
-    std::vector<gpu::GpuSdfObject> objects;
-    for (uint32_t kind = 0; kind <= gpu::SDF_KIND_TORUS; ++kind) {
-        gpu::GpuSdfObject o{};
-        o.kind = kind;
-        objects.push_back(o);
-    }
-    return objects;
-}
 
 void appendGrid(std::vector<float>& values, uint32_t n, float (*field)(glm::vec3)) {
     for (uint32_t z = 0; z < n; ++z)

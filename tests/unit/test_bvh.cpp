@@ -6,6 +6,8 @@
 
 #include <catch2/catch_test_macros.hpp>
 
+#include "../common/glsl_check.h"
+
 #include <glm/gtc/matrix_transform.hpp>
 
 #include <algorithm>
@@ -801,10 +803,7 @@ TEST_CASE("SAH quality: traversal touches a small fraction of 5000 triangles", "
 }
 
 TEST_CASE("bvh_traversal.h compiles as GLSL", "[bvh][glsl]") {
-    if (std::system("command -v glslangValidator > /dev/null 2>&1") != 0) SKIP("glslangValidator not found");
-    std::filesystem::path dir = std::filesystem::path(MELDRT_TEST_TMP) / "bvh_glsl";
-    std::filesystem::create_directories(dir);
-    std::ofstream(dir / "trace.comp") << R"(#version 460
+    test::requireCompilesAsGlsl("trace", R"(#version 460
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_scalar_block_layout : require
 #include "gpu_types.h"
@@ -839,13 +838,5 @@ void main() {
     bool s = traceAny(ray, 0.0, 1e30, 0xFFu);
     results[gl_GlobalInvocationID.x] = vec4(h ? hit.t : -1.0, hit.barycentrics, s ? float(hit.triangleIndex) : 0.0);
 }
-)";
-    std::string cmd = "glslangValidator --target-env vulkan1.2 -V -I\"" MELDRT_SOURCE_DIR "/shaders_glsl/shared\" \"" +
-                      (dir / "trace.comp").string() + "\" -o \"" + (dir / "trace.spv").string() + "\" > \"" +
-                      (dir / "log.txt").string() + "\" 2>&1";
-    int rc = std::system(cmd.c_str());
-    std::ifstream log(dir / "log.txt");
-    std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
-    INFO(text);
-    CHECK(rc == 0);
+)");
 }

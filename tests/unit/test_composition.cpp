@@ -6,6 +6,8 @@
 
 #include <catch2/catch_test_macros.hpp>
 
+#include "../common/glsl_check.h"
+
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -64,11 +66,6 @@ bool finite(const Composite& c) {
 }
 
 bool unitLength(glm::vec3 v) { return std::abs(glm::length(v) - 1.0f) < 1e-5f; }
-
-std::string readFile(const std::filesystem::path& path) {
-    std::ifstream in(path);
-    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
 
 } // namespace
 
@@ -286,11 +283,7 @@ TEST_CASE("composition: default thresholds are 0.6 and 2 coarse voxels", "[compo
 }
 
 TEST_CASE("composition.h compiles as GLSL", "[composition][glsl]") {
-    // setup.sh installs glslangValidator, so its absence is a broken environment, not a skip.
-    REQUIRE(std::system("command -v glslangValidator > /dev/null 2>&1") == 0);
-    std::filesystem::path dir = std::filesystem::path(MELDRT_TEST_TMP) / "composition_glsl";
-    std::filesystem::create_directories(dir);
-    std::ofstream(dir / "compose.comp") << R"(#version 460
+    test::requireCompilesAsGlsl("compose", R"(#version 460
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_scalar_block_layout : require
 #include "composition.h"
@@ -313,11 +306,5 @@ void main() {
     Composite c = composeHit(tri, sdf, v.z, defaultCompositionLower(res), defaultCompositionUpper(res));
     results[gl_GlobalInvocationID.x] = vec4(c.valid ? c.t : -1.0, c.normal.x + c.color.z, c.source, 0.0);
 }
-)";
-    std::string cmd = "glslangValidator --target-env vulkan1.2 -V -I\"" MELDRT_SOURCE_DIR "/shaders_glsl/shared\" \"" +
-                      (dir / "compose.comp").string() + "\" -o \"" + (dir / "compose.spv").string() + "\" > \"" +
-                      (dir / "log.txt").string() + "\" 2>&1";
-    int rc = std::system(cmd.c_str());
-    INFO(readFile(dir / "log.txt"));
-    CHECK(rc == 0);
+)");
 }

@@ -21,6 +21,7 @@
 #include <random>
 #include <vector>
 
+#include "../common/sdf_test_objects.h"
 #include "../common/test_random.h"
 
 using namespace meldrt;
@@ -102,17 +103,6 @@ glm::vec3 nearSurfacePoint(Rng& rng, const Mesh& mesh, float spread) {
 }
 
 // ---------------------------------------------------------------- scenes of primitives
-
-// objectIndex == kind: object k of this table has kind k (the grid object has no grid here).
-std::vector<gpu::GpuSdfObject> kindObjects() {
-    std::vector<gpu::GpuSdfObject> objects;
-    for (uint32_t kind = 0; kind <= gpu::SDF_KIND_TORUS; ++kind) {
-        gpu::GpuSdfObject o{};
-        o.kind = kind;
-        objects.push_back(o);
-    }
-    return objects;
-}
 
 gpu::GpuInstance primitiveInstance(const glm::mat4& world, uint32_t kind, const glm::vec3& color = glm::vec3(0.5f)) {
     return makeGpuInstance(world, 0, gpu::MASK_HYBRID_PROCEDURAL, color, kind);

@@ -15,6 +15,7 @@
 #include <random>
 #include <vector>
 
+#include "../common/sdf_test_objects.h"
 #include "../common/test_random.h"
 
 using namespace meldrt;
@@ -31,16 +32,6 @@ glm::vec3 atAngle(Rng& rng, const glm::vec3& n, float angle) {
 
 glm::mat4 placement(const glm::vec3& position, float angle, const glm::vec3& axis, float scale) {
     return glm::scale(glm::rotate(glm::translate(glm::mat4(1.0f), position), angle, axis), glm::vec3(scale));
-}
-
-std::vector<gpu::GpuSdfObject> kindObjects() {
-    std::vector<gpu::GpuSdfObject> objects;
-    for (uint32_t kind = 0; kind <= gpu::SDF_KIND_TORUS; ++kind) {
-        gpu::GpuSdfObject o{};
-        o.kind = kind;
-        objects.push_back(o);
-    }
-    return objects;
 }
 
 // Instances of primitives (objectIndex == kind), boxes padded by `pad`.

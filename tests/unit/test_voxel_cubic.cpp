@@ -9,6 +9,8 @@
 
 #include <catch2/catch_test_macros.hpp>
 
+#include "../common/glsl_check.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -235,11 +237,6 @@ Hit solve(const Voxel& v, glm::vec3 o, glm::vec3 d, float t0, float t1) {
     float t = -12345.0f;
     bool hit = gpu::voxelFirstRoot(c, t0, t1, t);
     return Hit{hit, t};
-}
-
-std::string readFile(const std::filesystem::path& path) {
-    std::ifstream in(path);
-    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 } // namespace
@@ -643,11 +640,7 @@ TEST_CASE("voxel cubic: gradient of the trilinear field", "[voxel-cubic]") {
 }
 
 TEST_CASE("voxel_cubic.h compiles as GLSL", "[voxel-cubic][glsl]") {
-    // setup.sh installs glslangValidator, so its absence is a broken environment, not a skip.
-    REQUIRE(std::system("command -v glslangValidator > /dev/null 2>&1") == 0);
-    std::filesystem::path dir = std::filesystem::path(MELDRT_TEST_TMP) / "voxel_cubic_glsl";
-    std::filesystem::create_directories(dir);
-    std::ofstream(dir / "voxel_cubic.comp") << R"(#version 460
+    test::requireCompilesAsGlsl("voxel_cubic", R"(#version 460
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_scalar_block_layout : require
 #include "voxel_cubic.h"
@@ -667,11 +660,5 @@ void main() {
     float f = voxelTrilinear(lo, hi, o.xyz);
     results[i] = vec4(hit ? t : -1.0f, g.x + f, g.y, g.z);
 }
-)";
-    std::string cmd = "glslangValidator --target-env vulkan1.2 -V -I\"" MELDRT_SOURCE_DIR "/shaders_glsl/shared\" \"" +
-                      (dir / "voxel_cubic.comp").string() + "\" -o \"" + (dir / "voxel_cubic.spv").string() +
-                      "\" > \"" + (dir / "log.txt").string() + "\" 2>&1";
-    int rc = std::system(cmd.c_str());
-    INFO(readFile(dir / "log.txt"));
-    REQUIRE(rc == 0);
+)");
 }
