@@ -59,7 +59,7 @@ if(NOT MELDRT_CPU_ONLY)
   add_library(meldrt_gpu STATIC ${MELDRT_GPU_SOURCES})
   target_link_libraries(meldrt_gpu PUBLIC meldrt_cpu Vulkan::Vulkan meldrt_shaders)
 
-  file(GLOB MELDRT_CLI_SOURCES CONFIGURE_DEPENDS engine/cli/*.cpp)
+  file(GLOB MELDRT_CLI_SOURCES CONFIGURE_DEPENDS engine/cli/*.cpp bench/*.cpp engine/demo/*.cpp)
   add_executable(meldrt ${MELDRT_CLI_SOURCES})
   target_link_libraries(meldrt PRIVATE meldrt_gpu)
   set_target_properties(meldrt PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}")

@@ -1,5 +1,6 @@
 // meldrt command line: `info` reports the Vulkan device, `render` writes EXR (+ PNG) images.
 // Exit codes: 0 success, 2 invalid input, 1 any other failure.
+#include "cli/commands.h"
 #include "cli/options.h"
 #include "core/error.h"
 #include "gpu/context.h"
@@ -23,6 +24,8 @@ const char* kUsage =
     "commands:\n"
     "  info      report the Vulkan device, driver and the backend that would be used\n"
     "  render    render a scene to an EXR file (and optionally a PNG preview)\n"
+    "  bench     run the benchmark sweep and write a report folder\n"
+    "  demo      open a window and explore a scene live\n"
     "\n"
     "Run 'meldrt <command> --help' for the options of a command.\n"
     "Exit codes: 0 success, 2 invalid input, 1 any other failure.\n";
@@ -137,6 +140,8 @@ int runRender(const RenderOptions& opt) {
 }
 
 int run(int argc, char** argv) {
+    if (argc >= 2 && std::string(argv[1]) == "bench") return runBenchCommand(argc - 1, argv + 1);
+    if (argc >= 2 && std::string(argv[1]) == "demo") return runDemoCommand(argc - 1, argv + 1);
     Command cmd = parseCommandLine(argc, argv);
     switch (cmd.kind) {
     case Command::Kind::Help: std::fputs(kUsage, stdout); return 0;

@@ -5,6 +5,7 @@
 #include "shared/composition.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -51,6 +52,8 @@ const char* toString(PassKind pass) {
     return "?";
 }
 
+const char* toString(BrickUpdate mode) { return mode == BrickUpdate::Full ? "full" : "incremental"; }
+
 bool isImplemented(PipelineKind pipeline) { return pipeline != PipelineKind::HybridB; }
 
 bool needsFineGrids(const FrameDesc& desc) { return desc.pipeline == PipelineKind::SdfOnly && desc.fineGrids; }
@@ -69,7 +72,7 @@ float compositionUpper(const Scene& scene) {
 }
 
 gpu::FrameConstants makeFrameConstants(const Scene& scene, const FrameDesc& desc) {
-    const Camera& cam = scene.camera;
+    const Camera& cam = desc.camera ? *desc.camera : scene.camera;
     gpu::FrameConstants fc{};
     glm::vec3 forward = glm::normalize(cam.target - cam.position);
     glm::vec3 right = glm::normalize(glm::cross(forward, cam.up));
@@ -147,8 +150,13 @@ FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, cons
             paddedBoxes.push_back(Aabb{});
         }
     }
+    auto t0 = std::chrono::steady_clock::now();
     frame.entryBvh = buildInstanceBvh(entryBoxes);
+    auto t1 = std::chrono::steady_clock::now();
     frame.proximity = buildProximityBvh(paddedBoxes, proceduralIds);
+    auto t2 = std::chrono::steady_clock::now();
+    frame.instanceBvhMs = std::chrono::duration<double, std::milli>(t1 - t0).count();
+    frame.proximityMs = std::chrono::duration<double, std::milli>(t2 - t1).count();
     return frame;
 }
 

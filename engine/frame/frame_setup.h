@@ -8,11 +8,18 @@
 #include "scene/scene.h"
 #include "shared/gpu_types.h"
 
+#include <optional>
 #include <vector>
 
 namespace meldrt {
 
 enum class PassKind { Composite, Triangle, Sdf, All };
+
+// Hybrid-B brick refresh: only the bricks whose blended values can have changed since the last
+// frame (default), or every brick of every instance every frame (the thesis's scheme).
+enum class BrickUpdate { Incremental, Full };
+
+const char* toString(BrickUpdate mode);
 
 const char* toString(PassKind pass);
 
@@ -25,6 +32,8 @@ struct FrameDesc {
     float timeS = 0.0f;
     PipelineKind pipeline = PipelineKind::Triangle;
     bool fineGrids = true; // SdfOnly: the 256^3 baseline grids; false: the coarse grids (a hybrid's sdf pass)
+    BrickUpdate brickUpdate = BrickUpdate::Incremental; // HybridB only
+    std::optional<Camera> camera; // overrides the scene's camera (the demo's interactive camera)
 };
 
 // Which grids a frame samples: fine for the SDF-only baseline, coarse for the hybrid pipelines.
@@ -45,6 +54,8 @@ struct FrameData {
     InstanceBvh entryBvh;
     std::vector<gpu::GpuBox> entryBounds; // padded world bounds of procedural entries (empty otherwise)
     ProximityBvh proximity;               // over the procedural entries' padded bounds
+    double instanceBvhMs = 0.0;           // host time of the two builds, for the benchmark
+    double proximityMs = 0.0;
 };
 
 gpu::FrameConstants makeFrameConstants(const Scene& scene, const FrameDesc& desc);

@@ -23,7 +23,8 @@ struct Scratch {
 
 AccelerationStructure buildOne(Context& ctx, VkAccelerationStructureTypeKHR type,
                                const VkAccelerationStructureGeometryKHR& geometry, uint32_t primitiveCount,
-                               const VkAccelerationStructureBuildRangeInfoKHR& range) {
+                               const VkAccelerationStructureBuildRangeInfoKHR& range,
+                               VkQueryPool timestamps = VK_NULL_HANDLE, uint32_t firstQuery = 0) {
     VkAccelerationStructureBuildGeometryInfoKHR build{VK_STRUCTURE_TYPE_ACCELERATION_STRUCTURE_BUILD_GEOMETRY_INFO_KHR};
     build.type = type;
     build.flags = VK_BUILD_ACCELERATION_STRUCTURE_PREFER_FAST_TRACE_BIT_KHR;
@@ -38,7 +39,15 @@ AccelerationStructure buildOne(Context& ctx, VkAccelerationStructureTypeKHR type
     build.dstAccelerationStructure = as.handle();
     build.scratchData.deviceAddress = scratch.address;
     const VkAccelerationStructureBuildRangeInfoKHR* ranges = &range;
-    ctx.submitAndWait([&](VkCommandBuffer cmd) { ctx.vkCmdBuildAccelerationStructuresKHR(cmd, 1, &build, &ranges); });
+    ctx.submitAndWait([&](VkCommandBuffer cmd) {
+        if (timestamps) {
+            vkCmdResetQueryPool(cmd, timestamps, firstQuery, 2);
+            vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, timestamps, firstQuery);
+        }
+        ctx.vkCmdBuildAccelerationStructuresKHR(cmd, 1, &build, &ranges);
+        if (timestamps)
+            vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR, timestamps, firstQuery + 1);
+    });
     return as;
 }
 
@@ -112,7 +121,8 @@ AccelerationStructure buildProceduralBlas(Context& ctx, const Aabb& box) {
     return buildOne(ctx, VK_ACCELERATION_STRUCTURE_TYPE_BOTTOM_LEVEL_KHR, geom, 1, range);
 }
 
-AccelerationStructure buildTlas(Context& ctx, const std::vector<TlasEntry>& entries, Buffer& instanceBuffer) {
+AccelerationStructure buildTlas(Context& ctx, const std::vector<TlasEntry>& entries, Buffer& instanceBuffer,
+                                VkQueryPool timestamps, uint32_t firstQuery) {
     std::vector<VkAccelerationStructureInstanceKHR> records;
     for (size_t i = 0; i < entries.size(); ++i) {
         const TlasEntry& in = entries[i];
@@ -138,7 +148,8 @@ AccelerationStructure buildTlas(Context& ctx, const std::vector<TlasEntry>& entr
     geom.geometry.instances.data.deviceAddress = instanceBuffer.address();
     VkAccelerationStructureBuildRangeInfoKHR range{};
     range.primitiveCount = uint32_t(records.size());
-    return buildOne(ctx, VK_ACCELERATION_STRUCTURE_TYPE_TOP_LEVEL_KHR, geom, range.primitiveCount, range);
+    return buildOne(ctx, VK_ACCELERATION_STRUCTURE_TYPE_TOP_LEVEL_KHR, geom, range.primitiveCount, range, timestamps,
+                    firstQuery);
 }
 
 } // namespace meldrt

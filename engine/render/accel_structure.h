@@ -48,7 +48,9 @@ struct TlasEntry {
     VkDeviceAddress blas;
 };
 
-// Builds a TLAS over `entries` (instanceCustomIndex = position in the array).
-AccelerationStructure buildTlas(Context& ctx, const std::vector<TlasEntry>& entries, Buffer& instanceBuffer);
+// Builds a TLAS over `entries` (instanceCustomIndex = position in the array). With a query
+// pool, timestamps `firstQuery` and `firstQuery + 1` bracket the build on the GPU.
+AccelerationStructure buildTlas(Context& ctx, const std::vector<TlasEntry>& entries, Buffer& instanceBuffer,
+                                VkQueryPool timestamps = VK_NULL_HANDLE, uint32_t firstQuery = 0);
 
 } // namespace meldrt

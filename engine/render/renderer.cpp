@@ -7,6 +7,8 @@
 #include "shaders/meldrt_shaders.h"
 #include "shared/bindings.h"
 
+#include <chrono>
+
 namespace meldrt {
 
 namespace {
@@ -16,6 +18,9 @@ constexpr VkBufferUsageFlags kAsInput = VK_BUFFER_USAGE_ACCELERATION_STRUCTURE_B
 // instances honour the offset (found by swapping the two: see the commit message).
 constexpr uint32_t kProceduralHitGroup = 0;
 constexpr uint32_t kTriangleHitGroup = 1;
+
+// Timestamp query slots: a begin/end pair per timed pass.
+enum TimestampSlot : uint32_t { kTlasBegin, kTlasEnd, kBricksBegin, kBricksEnd, kTraceBegin, kTraceEnd, kSlotCount };
 } // namespace
 
 struct Renderer::Impl {
@@ -42,6 +47,10 @@ struct Renderer::Impl {
     Pipeline computePipeline;
     RtPipeline rtPipeline;
 
+    QueryPool timestamps;
+    FrameStats stats;
+    uint32_t outWidth = 0, outHeight = 0;
+
     Impl(Context& c, const Scene& s) : ctx(c), scene(s), rt(c.backend() == BackendKind::RayTracing) {
         geometry = buildGeometryBuffers(scene.meshes);
         VkBufferUsageFlags extra = rt ? kAsInput : 0;
@@ -59,6 +68,28 @@ struct Renderer::Impl {
         }
         uploadSdfData({});
         createPipelines();
+        createTimestamps();
+    }
+
+    void createTimestamps() {
+        VkPhysicalDeviceProperties props;
+        vkGetPhysicalDeviceProperties(ctx.physicalDevice(), &props);
+        if (!props.limits.timestampComputeAndGraphics) return;
+        VkQueryPoolCreateInfo info{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+        info.queryType = VK_QUERY_TYPE_TIMESTAMP;
+        info.queryCount = kSlotCount;
+        VkQueryPool p;
+        VK_CHECK(vkCreateQueryPool(ctx.device(), &info, nullptr, &p));
+        timestamps = QueryPool(ctx.device(), p);
+    }
+
+    // GPU milliseconds between slots `begin` and `begin + 1`, both written by a submission
+    // that has completed (every submission waits).
+    double pairMs(uint32_t begin) const {
+        uint64_t ticks[2] = {};
+        VK_CHECK(vkGetQueryPoolResults(ctx.device(), timestamps.get(), begin, 2, sizeof(ticks), ticks, sizeof(uint64_t),
+                                       VK_QUERY_RESULT_64_BIT));
+        return double(ticks[1] - ticks[0]) * ctx.timestampPeriodNs() * 1e-6;
     }
 
     // Grids are built the first time a pipeline needs them (the fine ones are large).
@@ -115,7 +146,7 @@ struct Renderer::Impl {
         refillStorageBuffer(ctx, entryBounds, frame.entryBounds, MemoryCategory::ProximityBvh);
         refillStorageBuffer(ctx, proximityNodes, frame.proximity.nodes, MemoryCategory::ProximityBvh);
         refillStorageBuffer(ctx, proximityIndices, frame.proximity.indices, MemoryCategory::ProximityBvh);
-        if (rt) tlas = buildTlas(ctx, tlasEntries(frame), tlasInstances);
+        if (rt) tlas = buildTlas(ctx, tlasEntries(frame), tlasInstances, timestamps.get(), kTlasBegin);
         VkDeviceSize outBytes = VkDeviceSize(frame.constants.width) * frame.constants.height * sizeof(gpu::PixelAov);
         if (!output || output.size() < outBytes)
             output = Buffer(ctx, outBytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, MemoryCategory::Images, BufferMemory::HostVisible);
@@ -179,6 +210,10 @@ struct Renderer::Impl {
             barrier.dstAccessMask = VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_MEMORY_WRITE_BIT;
             vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, 0, 1,
                                  &barrier, 0, nullptr, 0, nullptr);
+            if (timestamps) {
+                vkCmdResetQueryPool(cmd, timestamps.get(), kTraceBegin, 2);
+                vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, timestamps.get(), kTraceBegin);
+            }
             vkCmdBindPipeline(cmd, bind, rt ? rtPipeline.pipeline.get() : computePipeline.get());
             vkCmdBindDescriptorSets(cmd, bind, pipelineLayout.get(), 0, 1, &set, 0, nullptr);
             vkCmdPushConstants(cmd, pipelineLayout.get(), stages, 0, sizeof(fc), &fc);
@@ -187,6 +222,8 @@ struct Renderer::Impl {
                                       fc.width, fc.height, 1);
             else
                 vkCmdDispatch(cmd, (fc.width + 7) / 8, (fc.height + 7) / 8, 1);
+            if (timestamps)
+                vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, timestamps.get(), kTraceEnd);
             VkMemoryBarrier toHost{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
             toHost.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
             toHost.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
@@ -199,17 +236,43 @@ struct Renderer::Impl {
 Renderer::Renderer(Context& ctx, const Scene& scene) : impl_(std::make_unique<Impl>(ctx, scene)) {}
 Renderer::~Renderer() = default;
 
-AovImage Renderer::render(const FrameDesc& desc) {
-    FrameData frame = prepareFrame(impl_->scene, impl_->geometry, desc);
-    impl_->uploadSdfData({needsCoarseGrids(desc), needsFineGrids(desc)});
-    impl_->uploadFrame(frame);
-    impl_->trace(frame.constants);
+void Renderer::renderFrame(const FrameDesc& desc) {
+    auto start = std::chrono::steady_clock::now();
+    Impl& m = *impl_;
+    FrameData frame = prepareFrame(m.scene, m.geometry, desc);
+    m.uploadSdfData({needsCoarseGrids(desc), needsFineGrids(desc)});
+    m.stats = FrameStats{};
+    m.stats.instanceBvhCpuMs = frame.instanceBvhMs;
+    m.stats.proximityCpuMs = frame.proximityMs;
+    m.uploadFrame(frame);
+    m.trace(frame.constants);
+    m.outWidth = desc.width;
+    m.outHeight = desc.height;
+    m.stats.frameCpuMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    if (m.timestamps) {
+        m.stats.gpuTimestamps = true;
+        if (m.rt) m.stats.tlasBuildGpuMs = m.pairMs(kTlasBegin);
+        m.stats.traceGpuMs = m.pairMs(kTraceBegin);
+    }
+}
+
+AovImage Renderer::readback() const {
     AovImage image;
-    image.width = desc.width;
-    image.height = desc.height;
-    image.pixels.resize(size_t(desc.width) * desc.height);
-    impl_->output.download(image.pixels.data(), image.pixels.size() * sizeof(gpu::PixelAov));
+    image.width = impl_->outWidth;
+    image.height = impl_->outHeight;
+    image.pixels.resize(size_t(image.width) * image.height);
+    if (!image.pixels.empty())
+        impl_->output.download(image.pixels.data(), image.pixels.size() * sizeof(gpu::PixelAov));
     return image;
 }
+
+AovImage Renderer::render(const FrameDesc& desc) {
+    renderFrame(desc);
+    return readback();
+}
+
+const FrameStats& Renderer::lastStats() const { return impl_->stats; }
+
+const MemoryStats& Renderer::memory() const { return impl_->ctx.memoryStats(); }
 
 } // namespace meldrt

@@ -11,6 +11,21 @@
 
 namespace meldrt {
 
+// What the last frame cost, per pass. GPU times come from timestamp queries written around
+// each pass (0 where the pass did not run, e.g. no TLAS on the compute backend); CPU times
+// are wall-clock on the host.
+struct FrameStats {
+    bool gpuTimestamps = false;     // false: the device has no timestamps, GPU times are 0
+    double tlasBuildGpuMs = 0.0;    // instance-level structure: TLAS build (rt backend)
+    double brickUpdateGpuMs = 0.0;  // Hybrid-B brick update pass
+    double traceGpuMs = 0.0;        // ray tracing / compute trace of the frame
+    double instanceBvhCpuMs = 0.0;  // instance BVH over the entries (both backends; compute traces it)
+    double proximityCpuMs = 0.0;    // proximity BVH build over padded instance bounds
+    double frameCpuMs = 0.0;        // wall-clock of the whole frame, upload to readback excluded
+    uint32_t bricksUpdated = 0;     // Hybrid-B: bricks refreshed this frame
+    uint32_t bricksTotal = 0;       // Hybrid-B: bricks of all instances
+};
+
 class Renderer {
 public:
     Renderer(Context& ctx, const Scene& scene);
@@ -21,6 +36,14 @@ public:
     // Renders one frame and reads all AOVs back. Throws NotImplementedError for pipelines
     // that do not exist yet.
     AovImage render(const FrameDesc& desc);
+    // Renders one frame without reading it back (benchmark frames); readback() then fetches it.
+    void renderFrame(const FrameDesc& desc);
+    AovImage readback() const;
+
+    const FrameStats& lastStats() const;
+    // Live GPU memory of this renderer's context by category (one renderer per context gives
+    // that renderer's figures).
+    const MemoryStats& memory() const;
 
 private:
     struct Impl;
