@@ -80,7 +80,7 @@ gpu::GpuInstance makeGpuInstance(const glm::mat4& worldFromObject, uint32_t mesh
     instance.mask = mask;
     instance.scale = std::cbrt(std::fabs(glm::determinant(glm::mat3(worldFromObject))));
     instance.objectIndex = objectIndex;
-    instance.pad0 = 0;
+    instance.brickSlotOffset = 0;
     return instance;
 }
 

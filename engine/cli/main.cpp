@@ -90,6 +90,15 @@ AovImage sourceMask(const AovImage& image) {
     return out;
 }
 
+void printStats(const std::string& name, const FrameStats& s) {
+    std::fprintf(stderr,
+                 "meldrt: %s: frame %.2f ms wall; GPU tlas %.2f, bricks %.2f, trace %.2f ms%s; CPU instance BVH %.3f, "
+                 "proximity BVH %.3f ms; bricks updated %u of %u\n",
+                 name.c_str(), s.frameCpuMs, s.tlasBuildGpuMs, s.brickUpdateGpuMs, s.traceGpuMs,
+                 s.gpuTimestamps ? "" : " (no timestamps)", s.instanceBvhCpuMs, s.proximityCpuMs, s.bricksUpdated,
+                 s.bricksTotal);
+}
+
 std::filesystem::path withSuffix(const std::filesystem::path& file, const std::string& suffix, const std::string& ext) {
     return file.parent_path() / (file.stem().string() + "_" + suffix + ext);
 }
@@ -101,6 +110,7 @@ int runRender(const RenderOptions& opt) {
     desc.width = opt.width.value_or(scene.render.width);
     desc.height = opt.height.value_or(scene.render.height);
     desc.timeS = opt.timeS;
+    desc.brickUpdate = opt.brickUpdate;
     // Fail before touching the GPU for what is not built yet.
     if (!isImplemented(desc.pipeline))
         throw NotImplementedError(std::string("pipeline '") + toString(desc.pipeline) + "'");
@@ -112,7 +122,10 @@ int runRender(const RenderOptions& opt) {
     Context ctx({opt.backend, opt.validation});
     Renderer renderer(ctx, scene);
     std::vector<AovImage> frames;
-    for (const PassImage& p : images) frames.push_back(renderer.render(p.desc));
+    for (const PassImage& p : images) {
+        frames.push_back(renderer.render(p.desc));
+        if (opt.stats) printStats(p.name, renderer.lastStats());
+    }
     checkValidation(ctx);
     if (opt.pass != PassKind::All) {
         writeExr(opt.output, frames[0]);

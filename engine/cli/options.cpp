@@ -27,6 +27,8 @@ const char* kRenderHelp =
     "                         tracing pipeline and ray queries, else compute)\n"
     "  --size WxH             override render.width/height\n"
     "  --time SECONDS         evaluate animations at this time (default 0)\n"
+    "  --brick-update M       hybrid-b: incremental (default) | full (every brick every frame)\n"
+    "  --stats                print per-pass timings and bricks updated for each image\n"
     "  --validation           enable the Vulkan validation layer; any message fails the run\n"
     "                         (also enabled by MELDRT_VALIDATION=1)\n";
 
@@ -113,7 +115,13 @@ Command parseRender(Args& args) {
         else if (a == "--backend") r.backend = parseBackend(args.value(a));
         else if (a == "--time") r.timeS = parseTime(args.value(a));
         else if (a == "--validation") r.validation = true;
-        else if (a == "--size") {
+        else if (a == "--stats") r.stats = true;
+        else if (a == "--brick-update") {
+            std::string v = args.value(a);
+            if (v == "incremental") r.brickUpdate = BrickUpdate::Incremental;
+            else if (v == "full") r.brickUpdate = BrickUpdate::Full;
+            else throw UsageError("--brick-update: expected incremental or full, got '" + v + "'");
+        } else if (a == "--size") {
             std::string v = args.value(a);
             size_t x = v.find('x');
             if (x == std::string::npos) throw UsageError("--size: expected WxH, got '" + v + "'");

@@ -32,6 +32,8 @@ struct RenderOptions {
     std::optional<uint32_t> width, height;
     float timeS = 0.0f;
     bool validation = false;
+    bool stats = false;
+    BrickUpdate brickUpdate = BrickUpdate::Incremental;
 };
 
 struct Command {

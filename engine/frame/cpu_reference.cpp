@@ -2,6 +2,7 @@
 
 #include "accel/cpu_scene_bvh.h"
 #include "core/error.h"
+#include "frame/brick_schedule.h"
 #include "frame/sdf_scene.h"
 #include "sdf/cpu_sdf_data.h"
 #include "sdf/sdf_cache.h"
@@ -35,7 +36,7 @@ thread_local HybridHit* tlHybridHit = nullptr;
 } // namespace
 } // namespace meldrt::gpu
 
-#include "shared/hybrid.h"
+#include "shared/brick_trace.h"
 
 namespace meldrt::gpu {
 namespace {
@@ -51,11 +52,12 @@ namespace meldrt::gpu {
 // render there are no SDF entries to reach, so no frame is bound there.
 bool intersectProceduralEntry(uint entry, const Ray& worldRay, float tMin, float tMax, float& tHit) {
     if (!tlFrame) throw meldrt::Error("intersectProceduralEntry: no frame bound (SDF entries need frame constants)");
-    if (tlFrame->pipeline != PIPELINE_HYBRID_A) return intersectSdfEntry(*tlFrame, entry, worldRay, tMin, tMax, tHit);
+    if (tlFrame->pipeline == PIPELINE_SDF) return intersectSdfEntry(*tlFrame, entry, worldRay, tMin, tMax, tHit);
     HybridHit h;
-    if (!intersectHybridEntry(*tlFrame, entry, worldRay, tMin, tMax, tHit, h)) return false;
-    *tlHybridHit = h;
-    return true;
+    bool found = tlFrame->pipeline == PIPELINE_HYBRID_A ? intersectHybridEntry(*tlFrame, entry, worldRay, tMin, tMax, tHit, h)
+                                                        : intersectBrickEntry(*tlFrame, entry, worldRay, tMin, tMax, tHit, h);
+    if (found) *tlHybridHit = h;
+    return found;
 }
 
 } // namespace meldrt::gpu
@@ -64,10 +66,26 @@ namespace meldrt {
 
 AovImage renderReference(const Scene& scene, const FrameDesc& desc) {
     GeometryBuffers geometry = buildGeometryBuffers(scene.meshes);
-    FrameData frame = prepareFrame(scene, geometry, desc);
     SdfSceneData fields = buildSdfSceneData(scene, {needsCoarseGrids(desc), needsFineGrids(desc)}, defaultSdfCacheDir());
+    bool bricks = desc.pipeline == PipelineKind::HybridB;
+    BrickSetData brickSet;
+    if (bricks) brickSet = buildBrickSet(scene, fields.objects, fields.gridValues);
+    FrameData frame = prepareFrame(scene, geometry, desc, bricks ? &brickSet.objectBounds : nullptr);
+    BrickPlan plan;
+    CpuBrickData brickData;
+    brickData.set = &brickSet;
+    if (bricks) {
+        BrickScheduler scheduler(brickSet);
+        plan = scheduler.plan(scene, frame, desc.brickUpdate); // writes the entries' slot offsets
+    }
     CpuTraceScene trace = CpuTraceScene::fromBuffers(std::move(geometry), frame.entries, frame.entryBvh);
     CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
+    if (bricks) {
+        CpuTraceScene::Bind bindTrace(trace);
+        CpuSdfData::Bind bindSdf(sdf);
+        CpuBrickData::Bind bindBricks(brickData);
+        runBrickWorkCpu(frame.constants, plan, brickData);
+    }
     AovImage image;
     image.width = desc.width;
     image.height = desc.height;
@@ -79,6 +97,7 @@ AovImage renderReference(const Scene& scene, const FrameDesc& desc) {
         threads.emplace_back([&, w] {
             CpuTraceScene::Bind bindTrace(trace);
             CpuSdfData::Bind bindSdf(sdf);
+            CpuBrickData::Bind bindBricks(brickData);
             gpu::tlFrame = &frame.constants;
             gpu::HybridHit hybrid{};
             gpu::tlHybridHit = &hybrid;

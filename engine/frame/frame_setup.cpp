@@ -36,6 +36,7 @@ uint32_t pipelineCode(PipelineKind p) {
     switch (p) {
     case PipelineKind::Triangle: return gpu::PIPELINE_TRIANGLE;
     case PipelineKind::HybridA: return gpu::PIPELINE_HYBRID_A;
+    case PipelineKind::HybridB: return gpu::PIPELINE_HYBRID_B;
     default: return gpu::PIPELINE_SDF;
     }
 }
@@ -54,12 +55,13 @@ const char* toString(PassKind pass) {
 
 const char* toString(BrickUpdate mode) { return mode == BrickUpdate::Full ? "full" : "incremental"; }
 
-bool isImplemented(PipelineKind pipeline) { return pipeline != PipelineKind::HybridB; }
+bool isImplemented(PipelineKind) { return true; }
 
 bool needsFineGrids(const FrameDesc& desc) { return desc.pipeline == PipelineKind::SdfOnly && desc.fineGrids; }
 
 bool needsCoarseGrids(const FrameDesc& desc) {
-    return desc.pipeline == PipelineKind::HybridA || (desc.pipeline == PipelineKind::SdfOnly && !desc.fineGrids);
+    return desc.pipeline == PipelineKind::HybridA || desc.pipeline == PipelineKind::HybridB ||
+           (desc.pipeline == PipelineKind::SdfOnly && !desc.fineGrids);
 }
 
 float compositionLower(const Scene& scene) {
@@ -98,9 +100,11 @@ gpu::FrameConstants makeFrameConstants(const Scene& scene, const FrameDesc& desc
     // Hybrid-A shadow rays test triangles: a shadow ray leaving a triangle-shaded point inside a
     // blend zone starts inside the blended field and would shadow itself. So blend bridges cast
     // no shadow yet, and isolated instances shadow exactly as in the triangle pass.
-    if (desc.pipeline == PipelineKind::HybridA) fc.shadowMask = gpu::MASK_TRIANGLE_OBJECT | gpu::MASK_HYBRID_TRIANGLES;
+    bool composes = desc.pipeline == PipelineKind::HybridA || (desc.pipeline == PipelineKind::HybridB && !desc.brickSdfOnly);
+    if (composes) fc.shadowMask = gpu::MASK_TRIANGLE_OBJECT | gpu::MASK_HYBRID_TRIANGLES;
     fc.useFineGrid = needsFineGrids(desc) ? 1u : 0u;
     fc.pipeline = pipelineCode(desc.pipeline);
+    if (desc.pipeline == PipelineKind::HybridB && desc.brickSdfOnly) fc.pipeline = gpu::PIPELINE_HYBRID_B_SDF;
     fc.compositionLower = compositionLower(scene);
     fc.compositionUpper = compositionUpper(scene);
     return fc;
@@ -113,9 +117,11 @@ Aabb proceduralObjectBox(const Scene& scene, uint32_t objectIndex) {
     return paddedCube(pad);
 }
 
-FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, const FrameDesc& desc) {
-    if (!isImplemented(desc.pipeline))
-        throw NotImplementedError(std::string("pipeline '") + toString(desc.pipeline) + "'");
+FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, const FrameDesc& desc,
+                       const std::vector<Aabb>* proceduralBoxes) {
+    bool bricks = desc.pipeline == PipelineKind::HybridB;
+    if (bricks && (!proceduralBoxes || proceduralBoxes->size() != scene.objects.size()))
+        throw Error("prepareFrame: Hybrid-B needs the brick bounds of every object");
     FrameData frame;
     frame.constants = makeFrameConstants(scene, desc);
     bool fields = seesFields(desc.pipeline);
@@ -128,18 +134,22 @@ FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, cons
         uint32_t mask = !hybrid ? gpu::MASK_TRIANGLE_OBJECT
                                 : (fields ? gpu::MASK_HYBRID_PROCEDURAL : gpu::MASK_HYBRID_TRIANGLES);
         // Hybrid-A: a hybrid instance is two entries, its triangles (for the lookup) and its field.
-        if (hybrid && desc.pipeline == PipelineKind::HybridA) {
+        bool composes = desc.pipeline == PipelineKind::HybridA || (bricks && !desc.brickSdfOnly);
+        if (hybrid && composes) {
             frame.entries.push_back(makeGpuInstance(world, obj.meshIndex, gpu::MASK_HYBRID_TRIANGLES, obj.color,
                                                     scene.instances[i].objectIndex));
             entryBoxes.push_back(instanceWorldBounds(world, geometry.meshBounds[obj.meshIndex]));
             frame.entryBounds.push_back(emptyGpuBox());
             paddedBoxes.push_back(Aabb{});
+            frame.entryInstance.push_back(uint32_t(i));
         }
+        frame.entryInstance.push_back(uint32_t(i));
         uint32_t entry = uint32_t(frame.entries.size());
         frame.entries.push_back(makeGpuInstance(world, obj.meshIndex, mask, obj.color, scene.instances[i].objectIndex));
         if (mask == gpu::MASK_HYBRID_PROCEDURAL) {
             float pad = scene.blend.radius / frame.entries.back().scale;
-            entryBoxes.push_back(instanceWorldBounds(world, paddedCube(pad)));
+            entryBoxes.push_back(instanceWorldBounds(world, bricks ? (*proceduralBoxes)[scene.instances[i].objectIndex]
+                                                                   : paddedCube(pad)));
             Aabb padded = paddedFieldBounds(world, scene.blend.radius);
             frame.entryBounds.push_back(toGpuBox(padded));
             paddedBoxes.push_back(padded);

@@ -33,6 +33,7 @@ struct FrameDesc {
     PipelineKind pipeline = PipelineKind::Triangle;
     bool fineGrids = true; // SdfOnly: the 256^3 baseline grids; false: the coarse grids (a hybrid's sdf pass)
     BrickUpdate brickUpdate = BrickUpdate::Incremental; // HybridB only
+    bool brickSdfOnly = false; // HybridB: the brick-set SDF alone (its sdf pass), no triangles or composition
     std::optional<Camera> camera; // overrides the scene's camera (the demo's interactive camera)
 };
 
@@ -51,6 +52,7 @@ float compositionUpper(const Scene& scene);
 struct FrameData {
     gpu::FrameConstants constants{};
     std::vector<gpu::GpuInstance> entries;
+    std::vector<uint32_t> entryInstance;  // scene instance of each entry
     InstanceBvh entryBvh;
     std::vector<gpu::GpuBox> entryBounds; // padded world bounds of procedural entries (empty otherwise)
     ProximityBvh proximity;               // over the procedural entries' padded bounds
@@ -60,7 +62,10 @@ struct FrameData {
 
 gpu::FrameConstants makeFrameConstants(const Scene& scene, const FrameDesc& desc);
 
-FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, const FrameDesc& desc);
+// proceduralBoxes: Hybrid-B only, per object the object-space box of its bricks (the entry's
+// bounds in the instance BVH must hold every brick).
+FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, const FrameDesc& desc,
+                       const std::vector<Aabb>* proceduralBoxes = nullptr);
 
 // The object-space box a procedural entry's BLAS must cover: the model cube padded by the
 // largest blend padding (radius / scale) over the object's instances.

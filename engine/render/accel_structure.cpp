@@ -106,10 +106,16 @@ std::vector<AccelerationStructure> buildBlases(Context& ctx, const GeometryBuffe
 }
 
 AccelerationStructure buildProceduralBlas(Context& ctx, const Aabb& box) {
-    VkAabbPositionsKHR aabb{box.lo.x, box.lo.y, box.lo.z, box.hi.x, box.hi.y, box.hi.z};
-    Buffer aabbs(ctx, sizeof(aabb), VK_BUFFER_USAGE_ACCELERATION_STRUCTURE_BUILD_INPUT_READ_ONLY_BIT_KHR,
+    return buildProceduralBlas(ctx, std::vector<Aabb>{box});
+}
+
+AccelerationStructure buildProceduralBlas(Context& ctx, const std::vector<Aabb>& boxes) {
+    std::vector<VkAabbPositionsKHR> aabb;
+    for (const Aabb& b : boxes) aabb.push_back({b.lo.x, b.lo.y, b.lo.z, b.hi.x, b.hi.y, b.hi.z});
+    VkDeviceSize bytes = aabb.size() * sizeof(VkAabbPositionsKHR);
+    Buffer aabbs(ctx, bytes, VK_BUFFER_USAGE_ACCELERATION_STRUCTURE_BUILD_INPUT_READ_ONLY_BIT_KHR,
                  MemoryCategory::AccelStructures, BufferMemory::HostVisible);
-    aabbs.upload(&aabb, sizeof(aabb));
+    aabbs.upload(aabb.data(), bytes);
     VkAccelerationStructureGeometryKHR geom{VK_STRUCTURE_TYPE_ACCELERATION_STRUCTURE_GEOMETRY_KHR};
     geom.geometryType = VK_GEOMETRY_TYPE_AABBS_KHR;
     geom.flags = VK_GEOMETRY_OPAQUE_BIT_KHR;
@@ -117,8 +123,8 @@ AccelerationStructure buildProceduralBlas(Context& ctx, const Aabb& box) {
     geom.geometry.aabbs.data.deviceAddress = aabbs.address();
     geom.geometry.aabbs.stride = sizeof(VkAabbPositionsKHR);
     VkAccelerationStructureBuildRangeInfoKHR range{};
-    range.primitiveCount = 1;
-    return buildOne(ctx, VK_ACCELERATION_STRUCTURE_TYPE_BOTTOM_LEVEL_KHR, geom, 1, range);
+    range.primitiveCount = uint32_t(aabb.size());
+    return buildOne(ctx, VK_ACCELERATION_STRUCTURE_TYPE_BOTTOM_LEVEL_KHR, geom, range.primitiveCount, range);
 }
 
 AccelerationStructure buildTlas(Context& ctx, const std::vector<TlasEntry>& entries, Buffer& instanceBuffer,

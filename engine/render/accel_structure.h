@@ -39,6 +39,8 @@ std::vector<AccelerationStructure> buildBlases(Context& ctx, const GeometryBuffe
 
 // A procedural BLAS holding one AABB (object space), for an SDF entry's padded volume.
 AccelerationStructure buildProceduralBlas(Context& ctx, const Aabb& box);
+// A procedural BLAS over several AABBs (Hybrid-B: an object's candidate bricks; primitive i is box i).
+AccelerationStructure buildProceduralBlas(Context& ctx, const std::vector<Aabb>& boxes);
 
 // One TLAS record: the entry's transform, mask and hit group, and the BLAS it places.
 struct TlasEntry {

@@ -1,5 +1,6 @@
 #include "render/renderer.h"
 
+#include "frame/brick_schedule.h"
 #include "frame/sdf_scene.h"
 #include "render/accel_structure.h"
 #include "render/pipelines.h"
@@ -35,6 +36,17 @@ struct Renderer::Impl {
     std::vector<AccelerationStructure> proceduralBlases; // per object; empty for triangle objects
     SdfGridNeeds gridsBuilt;
     Buffer gridValues, sdfObjects;
+    std::vector<gpu::GpuSdfObject> coarseObjects; // CPU copies for the brick extraction
+    std::vector<float> coarseValues;
+
+    // Hybrid-B: brick set (built on first use), its scheduler and per-frame buffers.
+    std::unique_ptr<BrickSetData> brickSet;
+    std::unique_ptr<BrickScheduler> brickScheduler;
+    std::vector<AccelerationStructure> brickBlases; // per object (rt)
+    Buffer brickObjects, bricks, brickNodes, brickIndices, brickSlots, brickTexels, brickActive, brickWork;
+    uint32_t brickSlotCapacity = 0;
+    uint32_t brickWorkGroups[2] = {0, 0};
+    Pipeline brickUpdatePipeline;
 
     // Per-frame data.
     Buffer entries, entryNodes, entryIndices, entryBounds, proximityNodes, proximityIndices, tlasInstances, output;
@@ -44,8 +56,8 @@ struct Renderer::Impl {
     PipelineLayout pipelineLayout;
     DescriptorPool pool;
     VkDescriptorSet set = VK_NULL_HANDLE;
-    Pipeline computePipeline;
-    RtPipeline rtPipeline;
+    Pipeline computePipeline, computeBrickPipeline; // sphere-tracing / Hybrid-B builds (resources.glsl)
+    RtPipeline rtPipeline, rtBrickPipeline;
 
     QueryPool timestamps;
     FrameStats stats;
@@ -67,8 +79,79 @@ struct Renderer::Impl {
                     proceduralBlases[o] = buildProceduralBlas(ctx, proceduralObjectBox(scene, o));
         }
         uploadSdfData({});
+        // Hybrid-B bindings stay valid (one element each) until the pipeline is first used.
+        brickObjects = makeStorageBuffer(ctx, std::vector<gpu::GpuBrickObject>(1), MemoryCategory::BrickData);
+        bricks = makeStorageBuffer(ctx, std::vector<gpu::GpuBrick>(1), MemoryCategory::BrickData);
+        brickNodes = makeStorageBuffer(ctx, std::vector<gpu::BvhNode>(1), MemoryCategory::BrickData);
+        brickIndices = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::BrickData);
+        brickSlots = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::BrickData);
+        brickTexels = makeStorageBuffer(ctx, std::vector<glm::vec4>(1), MemoryCategory::SdfRecalculated);
+        brickActive = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::BrickData);
+        brickWork = makeStorageBuffer(ctx, std::vector<gpu::GpuBrickWork>(1), MemoryCategory::BrickData);
         createPipelines();
         createTimestamps();
+    }
+
+    // The brick set of every hybrid object, from the coarse fields (thesis 3.4.1).
+    void ensureBricks() {
+        if (brickSet) return;
+        brickSet = std::make_unique<BrickSetData>(buildBrickSet(scene, coarseObjects, coarseValues));
+        brickScheduler = std::make_unique<BrickScheduler>(*brickSet);
+        brickObjects = makeStorageBuffer(ctx, brickSet->objects, MemoryCategory::BrickData);
+        bricks = makeStorageBuffer(ctx, brickSet->bricks, MemoryCategory::BrickData);
+        brickNodes = makeStorageBuffer(ctx, brickSet->nodes, rt ? MemoryCategory::BrickData : MemoryCategory::AccelStructures);
+        brickIndices = makeStorageBuffer(ctx, brickSet->indices, rt ? MemoryCategory::BrickData : MemoryCategory::AccelStructures);
+        if (rt) {
+            brickBlases.resize(scene.objects.size());
+            for (uint32_t o = 0; o < scene.objects.size(); ++o) {
+                const gpu::GpuBrickObject& bo = brickSet->objects[o];
+                if (bo.brickCount == 0) continue;
+                std::vector<Aabb> boxes;
+                for (uint32_t b = 0; b < bo.brickCount; ++b) {
+                    Aabb box;
+                    box.lo = brickSet->bricks[bo.firstBrick + b].lo;
+                    box.hi = brickSet->bricks[bo.firstBrick + b].hi;
+                    boxes.push_back(box);
+                }
+                brickBlases[o] = buildProceduralBlas(ctx, boxes);
+            }
+        }
+    }
+
+    // Uploads a frame's brick plan; grows the slot storage keeping the values already there.
+    void uploadBrickPlan(BrickPlan plan) {
+        if (plan.slotCount > brickSlotCapacity) {
+            uint32_t capacity = std::max(plan.slotCount, brickSlotCapacity + brickSlotCapacity / 2);
+            VkBufferUsageFlags usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+            Buffer texels(ctx, VkDeviceSize(capacity) * gpu::BRICK_TEXELS * sizeof(glm::vec4), usage,
+                          MemoryCategory::SdfRecalculated);
+            Buffer active(ctx, VkDeviceSize(capacity) * sizeof(uint32_t), usage, MemoryCategory::BrickData);
+            ctx.submitAndWait([&](VkCommandBuffer cmd) {
+                vkCmdFillBuffer(cmd, active.handle(), 0, VK_WHOLE_SIZE, 0);
+                if (brickSlotCapacity > 0) {
+                    VkBufferCopy t{0, 0, VkDeviceSize(brickSlotCapacity) * gpu::BRICK_TEXELS * sizeof(glm::vec4)};
+                    vkCmdCopyBuffer(cmd, brickTexels.handle(), texels.handle(), 1, &t);
+                    VkMemoryBarrier fill{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+                    fill.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+                    fill.dstAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+                    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &fill,
+                                         0, nullptr, 0, nullptr);
+                    VkBufferCopy a{0, 0, VkDeviceSize(brickSlotCapacity) * sizeof(uint32_t)};
+                    vkCmdCopyBuffer(cmd, brickActive.handle(), active.handle(), 1, &a);
+                }
+            });
+            brickTexels = std::move(texels);
+            brickActive = std::move(active);
+            brickSlotCapacity = capacity;
+        }
+        refillStorageBuffer(ctx, brickSlots, plan.slotTable, MemoryCategory::BrickData);
+        // One workgroup per work item on a 2D grid (the x count is limited); the grid's tail
+        // repeats the last item, which rewrites the same values.
+        uint32_t n = uint32_t(plan.work.size());
+        brickWorkGroups[0] = std::min<uint32_t>(n, 65535u);
+        brickWorkGroups[1] = n == 0 ? 0 : (n + 65534u) / 65535u;
+        if (n > 0) plan.work.resize(size_t(brickWorkGroups[0]) * brickWorkGroups[1], plan.work.back());
+        refillStorageBuffer(ctx, brickWork, plan.work, MemoryCategory::BrickData);
     }
 
     void createTimestamps() {
@@ -99,6 +182,12 @@ struct Renderer::Impl {
         gridsBuilt.fine |= needs.fine;
         SdfSceneData data = buildSdfSceneData(scene, gridsBuilt, defaultSdfCacheDir());
         gridValues = makeStorageBuffer(ctx, data.gridValues, MemoryCategory::SdfInitial);
+        if (gridsBuilt.coarse && coarseObjects.empty()) {
+            // Bricks are extracted from the coarse grids alone (a fine grid, if present, is unused).
+            SdfSceneData coarse = gridsBuilt.fine ? buildSdfSceneData(scene, {true, false}, defaultSdfCacheDir()) : data;
+            coarseObjects = coarse.objects;
+            coarseValues = coarse.gridValues;
+        }
         sdfObjects = makeStorageBuffer(ctx, data.objects, MemoryCategory::Other);
     }
 
@@ -111,6 +200,14 @@ struct Renderer::Impl {
                  &spirv::rt_triangle_rchit, &spirv::rt_sdf_rint, &spirv::rt_sdf_rchit});
         } else {
             computePipeline = createComputePipeline(ctx, pipelineLayout.get(), spirv::compute_trace_comp);
+        }
+        brickUpdatePipeline = createComputePipeline(ctx, pipelineLayout.get(), spirv::compute_brick_update_comp);
+        if (rt) {
+            rtBrickPipeline = createRtPipeline(ctx, pipelineLayout.get(),
+                {&spirv::rt_raygen_rgen, {&spirv::rt_triangle_rmiss, &spirv::rt_shadow_rmiss},
+                 &spirv::rt_triangle_rchit, &spirv::rt_bricks_rint, &spirv::rt_sdf_rchit});
+        } else {
+            computeBrickPipeline = createComputePipeline(ctx, pipelineLayout.get(), spirv::compute_trace_bricks_comp);
         }
         VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, gpu::BINDING_COUNT},
                                         {VK_DESCRIPTOR_TYPE_ACCELERATION_STRUCTURE_KHR, 1}};
@@ -131,9 +228,14 @@ struct Renderer::Impl {
 
     std::vector<TlasEntry> tlasEntries(const FrameData& frame) const {
         std::vector<TlasEntry> out;
+        bool brickEntries = frame.constants.pipeline == gpu::PIPELINE_HYBRID_B ||
+                            frame.constants.pipeline == gpu::PIPELINE_HYBRID_B_SDF;
         for (const gpu::GpuInstance& e : frame.entries) {
             bool procedural = (e.mask & gpu::MASK_HYBRID_PROCEDURAL) != 0;
-            VkDeviceAddress blas = procedural ? proceduralBlases[e.objectIndex].address() : meshBlases[e.meshIndex].address();
+            // An object without bricks gets address 0: an inactive TLAS instance.
+            VkDeviceAddress blas = !procedural   ? meshBlases[e.meshIndex].address()
+                                   : brickEntries ? brickBlases[e.objectIndex].address()
+                                                  : proceduralBlases[e.objectIndex].address();
             out.push_back({e.worldFromObject, e.mask, procedural ? kProceduralHitGroup : kTriangleHitGroup, blas});
         }
         return out;
@@ -169,6 +271,14 @@ struct Renderer::Impl {
         buffers[gpu::BINDING_PROXIMITY_NODES] = &proximityNodes;
         buffers[gpu::BINDING_PROXIMITY_INDICES] = &proximityIndices;
         buffers[gpu::BINDING_INSTANCE_BOUNDS] = &entryBounds;
+        buffers[gpu::BINDING_BRICK_OBJECTS] = &brickObjects;
+        buffers[gpu::BINDING_BRICKS] = &bricks;
+        buffers[gpu::BINDING_BRICK_SLOTS] = &brickSlots;
+        buffers[gpu::BINDING_BRICK_TEXELS] = &brickTexels;
+        buffers[gpu::BINDING_BRICK_ACTIVE] = &brickActive;
+        buffers[gpu::BINDING_BRICK_NODES] = &brickNodes;
+        buffers[gpu::BINDING_BRICK_INDICES] = &brickIndices;
+        buffers[gpu::BINDING_BRICK_WORK] = &brickWork;
         VkDescriptorBufferInfo infos[gpu::BINDING_COUNT];
         std::vector<VkWriteDescriptorSet> writes;
         for (uint32_t b = 0; b < gpu::BINDING_COUNT; ++b) {
@@ -197,6 +307,24 @@ struct Renderer::Impl {
         vkUpdateDescriptorSets(ctx.device(), uint32_t(writes.size()), writes.data(), 0, nullptr);
     }
 
+    // The Hybrid-B update pass, then a barrier so the trace reads the new texels.
+    void updateBricks(VkCommandBuffer cmd, const gpu::FrameConstants& fc, VkShaderStageFlags stages) {
+        if (timestamps) {
+            vkCmdResetQueryPool(cmd, timestamps.get(), kBricksBegin, 2);
+            vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, timestamps.get(), kBricksBegin);
+        }
+        vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, brickUpdatePipeline.get());
+        vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipelineLayout.get(), 0, 1, &set, 0, nullptr);
+        vkCmdPushConstants(cmd, pipelineLayout.get(), stages, 0, sizeof(fc), &fc);
+        vkCmdDispatch(cmd, brickWorkGroups[0], brickWorkGroups[1], 1);
+        if (timestamps) vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, timestamps.get(), kBricksEnd);
+        VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+        b.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+        b.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
+        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, 0, 1, &b, 0,
+                             nullptr, 0, nullptr);
+    }
+
     void trace(const gpu::FrameConstants& fc) {
         VkPipelineBindPoint bind = rt ? VK_PIPELINE_BIND_POINT_RAY_TRACING_KHR : VK_PIPELINE_BIND_POINT_COMPUTE;
         VkShaderStageFlags stages = rt ? VK_SHADER_STAGE_COMPUTE_BIT | VK_SHADER_STAGE_RAYGEN_BIT_KHR |
@@ -210,16 +338,18 @@ struct Renderer::Impl {
             barrier.dstAccessMask = VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_MEMORY_WRITE_BIT;
             vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, 0, 1,
                                  &barrier, 0, nullptr, 0, nullptr);
+            if (brickWorkGroups[0] > 0) updateBricks(cmd, fc, stages);
             if (timestamps) {
                 vkCmdResetQueryPool(cmd, timestamps.get(), kTraceBegin, 2);
                 vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, timestamps.get(), kTraceBegin);
             }
-            vkCmdBindPipeline(cmd, bind, rt ? rtPipeline.pipeline.get() : computePipeline.get());
+            bool bricks = fc.pipeline == gpu::PIPELINE_HYBRID_B || fc.pipeline == gpu::PIPELINE_HYBRID_B_SDF;
+            const RtPipeline& rtp = bricks ? rtBrickPipeline : rtPipeline;
+            vkCmdBindPipeline(cmd, bind, rt ? rtp.pipeline.get() : (bricks ? computeBrickPipeline : computePipeline).get());
             vkCmdBindDescriptorSets(cmd, bind, pipelineLayout.get(), 0, 1, &set, 0, nullptr);
             vkCmdPushConstants(cmd, pipelineLayout.get(), stages, 0, sizeof(fc), &fc);
             if (rt)
-                ctx.vkCmdTraceRaysKHR(cmd, &rtPipeline.raygen, &rtPipeline.miss, &rtPipeline.hit, &rtPipeline.callable,
-                                      fc.width, fc.height, 1);
+                ctx.vkCmdTraceRaysKHR(cmd, &rtp.raygen, &rtp.miss, &rtp.hit, &rtp.callable, fc.width, fc.height, 1);
             else
                 vkCmdDispatch(cmd, (fc.width + 7) / 8, (fc.height + 7) / 8, 1);
             if (timestamps)
@@ -239,9 +369,18 @@ Renderer::~Renderer() = default;
 void Renderer::renderFrame(const FrameDesc& desc) {
     auto start = std::chrono::steady_clock::now();
     Impl& m = *impl_;
-    FrameData frame = prepareFrame(m.scene, m.geometry, desc);
     m.uploadSdfData({needsCoarseGrids(desc), needsFineGrids(desc)});
+    bool bricks = desc.pipeline == PipelineKind::HybridB;
+    if (bricks) m.ensureBricks();
+    FrameData frame = prepareFrame(m.scene, m.geometry, desc, bricks ? &m.brickSet->objectBounds : nullptr);
     m.stats = FrameStats{};
+    m.brickWorkGroups[0] = m.brickWorkGroups[1] = 0;
+    if (bricks) {
+        BrickPlan plan = m.brickScheduler->plan(m.scene, frame, desc.brickUpdate);
+        m.stats.bricksUpdated = uint32_t(plan.work.size());
+        m.stats.bricksTotal = plan.bricksTotal;
+        m.uploadBrickPlan(std::move(plan));
+    }
     m.stats.instanceBvhCpuMs = frame.instanceBvhMs;
     m.stats.proximityCpuMs = frame.proximityMs;
     m.uploadFrame(frame);
@@ -253,6 +392,7 @@ void Renderer::renderFrame(const FrameDesc& desc) {
         m.stats.gpuTimestamps = true;
         if (m.rt) m.stats.tlasBuildGpuMs = m.pairMs(kTlasBegin);
         m.stats.traceGpuMs = m.pairMs(kTraceBegin);
+        if (m.brickWorkGroups[0] > 0) m.stats.brickUpdateGpuMs = m.pairMs(kBricksBegin);
     }
 }
 
@@ -272,6 +412,20 @@ AovImage Renderer::render(const FrameDesc& desc) {
 }
 
 const FrameStats& Renderer::lastStats() const { return impl_->stats; }
+
+BrickSnapshot Renderer::brickSnapshot() const {
+    const Impl& m = *impl_;
+    if (!m.brickSet) throw Error("brickSnapshot: no Hybrid-B frame rendered yet");
+    BrickSnapshot out;
+    out.set = m.brickSet.get();
+    out.slots.resize(m.brickSlots.size() / sizeof(uint32_t));
+    m.brickSlots.download(out.slots.data(), m.brickSlots.size());
+    out.texels.resize(size_t(m.brickSlotCapacity) * gpu::BRICK_TEXELS);
+    m.brickTexels.download(out.texels.data(), out.texels.size() * sizeof(glm::vec4));
+    out.active.resize(m.brickSlotCapacity);
+    m.brickActive.download(out.active.data(), out.active.size() * sizeof(uint32_t));
+    return out;
+}
 
 const MemoryStats& Renderer::memory() const { return impl_->ctx.memoryStats(); }
 

@@ -6,6 +6,7 @@
 #include "gpu/context.h"
 #include "io/aov_image.h"
 #include "scene/scene.h"
+#include "sdf/brick_set.h"
 
 #include <memory>
 
@@ -26,6 +27,14 @@ struct FrameStats {
     uint32_t bricksTotal = 0;       // Hybrid-B: bricks of all instances
 };
 
+// Hybrid-B state on the device after the last frame, read back for tests and tools.
+struct BrickSnapshot {
+    const BrickSetData* set = nullptr; // owned by the renderer
+    std::vector<uint32_t> slots;       // slot table of the last Hybrid-B frame (may hold a tail past it)
+    std::vector<glm::vec4> texels;     // every slot's texels
+    std::vector<uint32_t> active;      // every slot's active word
+};
+
 class Renderer {
 public:
     Renderer(Context& ctx, const Scene& scene);
@@ -41,6 +50,7 @@ public:
     AovImage readback() const;
 
     const FrameStats& lastStats() const;
+    BrickSnapshot brickSnapshot() const;
     // Live GPU memory of this renderer's context by category (one renderer per context gives
     // that renderer's figures).
     const MemoryStats& memory() const;

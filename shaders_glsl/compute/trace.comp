@@ -1,9 +1,11 @@
 #version 460
 // Every pipeline on the compute backend: our own two-level BVH walk answers the queries
-// (triangle entries through their mesh BVHs, SDF entries through intersectProceduralEntry).
+// (triangle entries through their mesh BVHs, SDF entries through intersectProceduralEntry);
+// Hybrid-B has its own build, trace_bricks.comp.
 #extension GL_EXT_scalar_block_layout : require
 #extension GL_GOOGLE_include_directive : require
 
+#define MELDRT_NO_BRICK_SHADING // this build never sees Hybrid-B frames
 #include "resources.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;

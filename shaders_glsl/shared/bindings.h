@@ -20,7 +20,15 @@ SHARED_CONST uint BINDING_SDF_OBJECTS = 11;      // GpuSdfObject per scene objec
 SHARED_CONST uint BINDING_PROXIMITY_NODES = 12;  // BvhNode of the proximity BVH
 SHARED_CONST uint BINDING_PROXIMITY_INDICES = 13;// instance ids referenced by its leaves
 SHARED_CONST uint BINDING_INSTANCE_BOUNDS = 14;  // GpuBox per instance: padded world bounds
-SHARED_CONST uint BINDING_COUNT = 15;
+SHARED_CONST uint BINDING_BRICK_OBJECTS = 15;   // GpuBrickObject per scene object (Hybrid-B)
+SHARED_CONST uint BINDING_BRICKS = 16;          // GpuBrick: all objects' candidate bricks
+SHARED_CONST uint BINDING_BRICK_SLOTS = 17;     // uint slot per (procedural entry, brick), see GpuInstance
+SHARED_CONST uint BINDING_BRICK_TEXELS = 18;    // vec4 (object-space normal, object-space distance) per slot texel
+SHARED_CONST uint BINDING_BRICK_ACTIVE = 19;    // uint per slot: 1 when its texels change sign
+SHARED_CONST uint BINDING_BRICK_NODES = 20;     // BvhNode: per-object brick BVHs (compute backend)
+SHARED_CONST uint BINDING_BRICK_INDICES = 21;   // brick indices referenced by their leaves
+SHARED_CONST uint BINDING_BRICK_WORK = 22;      // GpuBrickWork per refreshed brick this frame
+SHARED_CONST uint BINDING_COUNT = 23;
 
 // Far end of every primary and shadow ray (finite: both backends treat it the same way).
 SHARED_CONST float RAY_TMAX = 1.0e30f;

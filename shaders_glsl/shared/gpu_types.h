@@ -16,6 +16,8 @@ SHARED_CONST uint MASK_HYBRID_PROCEDURAL = 0x04u;
 SHARED_CONST uint PIPELINE_TRIANGLE = 0u; // no SDF entries
 SHARED_CONST uint PIPELINE_SDF = 1u;      // sphere-trace the blended field (SDF-only, or a hybrid's sdf pass)
 SHARED_CONST uint PIPELINE_HYBRID_A = 2u; // sphere-trace, look up the hybrid triangle, compose
+SHARED_CONST uint PIPELINE_HYBRID_B = 3u;     // brick DDA + cubic solve, look up the triangle, compose
+SHARED_CONST uint PIPELINE_HYBRID_B_SDF = 4u; // brick DDA + cubic solve alone (Hybrid-B's sdf pass)
 
 // Blend operators (FrameConstants::blendOperator).
 SHARED_CONST uint BLEND_QUADRATIC = 0u;
@@ -84,7 +86,46 @@ struct GpuInstance {
     uint mask;            // one of the MASK_* bits
     float scale;          // uniform scale factor of worldFromObject
     uint objectIndex;     // index of the scene object
-    uint pad0;
+    uint brickSlotOffset; // Hybrid-B procedural entries: first of its object's bricks in the slot table
+};
+
+// Hybrid-B bricks (brick_trace.h). An object's brick lattice has texels at
+// origin + voxelSize * g (g integer, >= 0); brick (bx, by, bz) holds the texels
+// g = 9 * (bx, by, bz) + (0..9)^3, i.e. 9^3 voxels with shared border texels duplicated, so
+// each brick is self-contained.
+SHARED_CONST uint BRICK_VOXELS = 9u;
+SHARED_CONST uint BRICK_TEXELS_PER_AXIS = 10u;
+SHARED_CONST uint BRICK_TEXELS = 1000u;
+SHARED_CONST uint BRICK_FLAG_TRIANGLES = 1u; // some triangle of the object's mesh overlaps the brick
+SHARED_CONST uint BRICK_MAX_CONTRIBUTORS = MAX_BLEND_CONTRIBUTORS;
+
+struct GpuBrickObject {
+    vec3 origin;     // object-space position of lattice texel (0, 0, 0)
+    float voxelSize; // object units (1 / coarse resolution)
+    uvec3 dims;      // bricks per axis of the lattice
+    uint firstBrick; // first of the object's candidate bricks in the brick array
+    uint brickCount; // candidate bricks
+    uint nodeOffset; // compute backend: root of the object's brick BVH in the brick-node buffer
+    uint indexOffset;// ... and the first of its leaf slots in the brick-index buffer
+    uint ddaMaxSteps;// BRICK_DDA_MAX_STEPS, read from data so shader compilers keep the DDA a loop
+};
+
+// One candidate brick (object space).
+struct GpuBrick {
+    vec3 lo;    // box of its 9^3 voxels
+    uint coord; // brick coordinates bx | by << 10 | bz << 20
+    vec3 hi;
+    uint flags; // BRICK_FLAG_*
+};
+
+// One (instance, brick) refresh of the update pass: the brick's texels are the blend of these
+// contributors (ids[0] is the instance's entry) written to `slot`.
+struct GpuBrickWork {
+    uint entry;  // procedural entry of the instance
+    uint brick;  // index into the brick array
+    uint slot;   // destination slot of the texel / active buffers
+    uint count;  // contributors in ids
+    uint ids[BRICK_MAX_CONTRIBUTORS];
 };
 
 // Per-frame constants (push constants on both backends).
@@ -135,6 +176,9 @@ static_assert(sizeof(meldrt::gpu::FrameConstants) == 128); // the guaranteed pus
 static_assert(offsetof(meldrt::gpu::FrameConstants, background) == 80 && offsetof(meldrt::gpu::FrameConstants, cullMask) == 96);
 static_assert(sizeof(meldrt::gpu::PixelAov) == 48);
 static_assert(sizeof(meldrt::gpu::GpuSdfObject) == 32);
+static_assert(sizeof(meldrt::gpu::GpuBrickObject) == 48 && offsetof(meldrt::gpu::GpuBrickObject, dims) == 16);
+static_assert(sizeof(meldrt::gpu::GpuBrick) == 32 && offsetof(meldrt::gpu::GpuBrick, hi) == 16);
+static_assert(sizeof(meldrt::gpu::GpuBrickWork) == 48);
 static_assert(sizeof(meldrt::gpu::GpuBox) == 32 && offsetof(meldrt::gpu::GpuBox, hi) == 16);
 static_assert(offsetof(meldrt::gpu::FrameConstants, blendRadius) == 108);
 #endif

@@ -24,6 +24,7 @@ struct HybridHit {
     uint triEntry; // entry of the triangle candidate, BVH_INVALID_INDEX if none
     uint triIndex;
     vec2 bary;
+    uint brick;    // Hybrid-B: the brick whose field gave tSdf (32 bytes in all: the hit-attribute limit)
 };
 
 // How much blending moved the surface at p: the entry's own field there minus the blended one
@@ -56,6 +57,7 @@ SHARED_INLINE bool intersectHybridEntry(IN(FrameConstants) fc, uint entry, IN(Ra
     h.triEntry = BVH_INVALID_INDEX;
     h.triIndex = BVH_INVALID_INDEX;
     h.bary = vec2(0.0f);
+    h.brick = BVH_INVALID_INDEX;
     GpuInstance inst = fetchInstance(entry);
     float t0;
     float t1;
@@ -106,6 +108,17 @@ SHARED_INLINE TriangleHit hybridTriangleHit(IN(HybridHit) h) {
     return tri;
 }
 
+// A hybrid result whose SDF part has surface s: the triangle's surface and s mixed by alpha.
+SHARED_INLINE SurfacePoint hybridMix(IN(Ray) ray, IN(HybridHit) h, IN(SurfacePoint) s) {
+    SurfacePoint t = triangleSurface(ray, hybridTriangleHit(h));
+    SurfacePoint m;
+    m.position = ray.origin + h.t * ray.direction;
+    m.shadingNormal = normalize(mix(t.shadingNormal, s.shadingNormal, h.alpha));
+    m.geometricNormal = m.shadingNormal;
+    m.albedo = mix(t.albedo, s.albedo, h.alpha);
+    return m;
+}
+
 // Surface of a hybrid result: the triangle's, the SDF's, or the two mixed by alpha.
 SHARED_INLINE SurfacePoint hybridSurface(IN(FrameConstants) fc, IN(Ray) ray, uint entry, IN(HybridHit) h) {
     TriangleHit sdfHit;
@@ -118,13 +131,7 @@ SHARED_INLINE SurfacePoint hybridSurface(IN(FrameConstants) fc, IN(Ray) ray, uin
         s.position = ray.origin + h.t * ray.direction;
         return s;
     }
-    SurfacePoint t = triangleSurface(ray, hybridTriangleHit(h));
-    SurfacePoint m;
-    m.position = ray.origin + h.t * ray.direction;
-    m.shadingNormal = normalize(mix(t.shadingNormal, s.shadingNormal, h.alpha));
-    m.geometricNormal = m.shadingNormal;
-    m.albedo = mix(t.albedo, s.albedo, h.alpha);
-    return m;
+    return hybridMix(ray, h, s);
 }
 
 MELDRT_NAMESPACE_END

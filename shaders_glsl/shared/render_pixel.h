@@ -3,12 +3,12 @@
 // defines before this header:
 //   bool backendTraceClosest(Ray ray, float tMin, float tMax, uint mask, out TriangleHit hit);
 //   bool backendOccluded(Ray ray, float tMin, float tMax, uint mask);
-//   HybridHit backendHybridHit(); // Hybrid-A: the composition of the last closest SDF-entry hit
+//   HybridHit backendHybridHit(); // hybrid pipelines: the composition of the last closest SDF-entry hit
 // A hit with triangleIndex == HIT_PROCEDURAL is an SDF entry's surface (see sdf_trace.h, hybrid.h).
 #ifndef MELDRT_SHARED_RENDER_PIXEL_H
 #define MELDRT_SHARED_RENDER_PIXEL_H
 
-#include "hybrid.h"
+#include "brick_trace.h"
 #include "sdf_trace.h"
 #include "shading.h"
 
@@ -22,14 +22,18 @@ SHARED_INLINE PixelAov renderPixel(IN(FrameConstants) fc, uvec2 pixel) {
     SurfacePoint sp;
     if (source == 0.0f) {
         sp = triangleSurface(ray, hit);
-    } else if (fc.pipeline != PIPELINE_HYBRID_A) {
+    } else if (fc.pipeline == PIPELINE_SDF) {
         sp = sdfSurface(fc, ray, hit);
     } else {
         HybridHit h = backendHybridHit();
         source = h.alpha;
         // All triangle: shade exactly as the triangle pass does (isolated instances match it).
         if (source == 0.0f) hit = hybridTriangleHit(h);
-        sp = source == 0.0f ? triangleSurface(ray, hit) : hybridSurface(fc, ray, hit.instanceIndex, h);
+        if (source == 0.0f) sp = triangleSurface(ray, hit);
+#ifndef MELDRT_NO_BRICK_SHADING
+        else if (fc.pipeline != PIPELINE_HYBRID_A) sp = brickSurface(fc, ray, hit.instanceIndex, h);
+#endif
+        else sp = hybridSurface(fc, ray, hit.instanceIndex, h);
     }
     bool lit = facesLight(fc, sp);
     // SDF surfaces need a larger offset: the shadow ray must start outside the hit tolerance.

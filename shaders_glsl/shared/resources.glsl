@@ -23,6 +23,16 @@ layout(set = 0, binding = BINDING_PROXIMITY_NODES, scalar) readonly buffer Proxi
 layout(set = 0, binding = BINDING_PROXIMITY_INDICES, scalar) readonly buffer ProximityIndexBuffer { uint proximityIndices[]; };
 layout(set = 0, binding = BINDING_INSTANCE_BOUNDS, scalar) readonly buffer InstanceBoundsBuffer { GpuBox instanceBounds[]; };
 
+layout(set = 0, binding = BINDING_BRICK_OBJECTS, scalar) readonly buffer BrickObjectBuffer { GpuBrickObject brickObjects[]; };
+layout(set = 0, binding = BINDING_BRICKS, scalar) readonly buffer BrickBuffer { GpuBrick bricks[]; };
+layout(set = 0, binding = BINDING_BRICK_SLOTS, scalar) readonly buffer BrickSlotBuffer { uint brickSlots[]; };
+// Written by the update pass (brick_update.comp), read by the trace.
+layout(set = 0, binding = BINDING_BRICK_TEXELS, scalar) buffer BrickTexelBuffer { vec4 brickTexels[]; };
+layout(set = 0, binding = BINDING_BRICK_ACTIVE, scalar) buffer BrickActiveBuffer { uint brickActive[]; };
+layout(set = 0, binding = BINDING_BRICK_NODES, scalar) readonly buffer BrickNodeBuffer { BvhNode brickNodes[]; };
+layout(set = 0, binding = BINDING_BRICK_INDICES, scalar) readonly buffer BrickIndexBuffer { uint brickIndices[]; };
+layout(set = 0, binding = BINDING_BRICK_WORK, scalar) readonly buffer BrickWorkBuffer { GpuBrickWork brickWork[]; };
+
 layout(push_constant, scalar) uniform PushConstants { FrameConstants frame; };
 
 BvhNode fetchInstanceNode(uint i) { return instanceNodes[i]; }
@@ -38,6 +48,13 @@ GpuSdfObject fetchSdfObject(uint i) { return sdfObjects[i]; }
 BvhNode fetchProximityNode(uint i) { return proximityNodes[i]; }
 uint fetchProximityIndex(uint i) { return proximityIndices[i]; }
 GpuBox fetchInstanceBounds(uint i) { return instanceBounds[i]; }
+GpuBrickObject fetchBrickObject(uint i) { return brickObjects[i]; }
+GpuBrick fetchBrick(uint i) { return bricks[i]; }
+uint fetchBrickSlot(uint i) { return brickSlots[i]; }
+vec4 fetchBrickTexel(uint i) { return brickTexels[i]; }
+uint fetchBrickActive(uint i) { return brickActive[i]; }
+BvhNode fetchBrickNode(uint i) { return brickNodes[i]; }
+uint fetchBrickIndex(uint i) { return brickIndices[i]; }
 
 #include "bvh_traversal.h"
 
@@ -69,12 +86,23 @@ bool backendHybridTriangle(Ray ray, float tMin, float tMax, out TriangleHit hit)
 }
 #endif
 
-#include "hybrid.h"
+#include "brick_trace.h"
 
 // The hybrid result of the closest SDF entry accepted so far by the BVH walk (compute backend):
 // each accepted hit is closer than the ones before, so the last one written is the closest.
 HybridHit g_hybridHit;
 
+// The traversal stages come in two builds so that none holds both intersection algorithms
+// (llvmpipe compiles the compute trace with both for minutes): MELDRT_BRICK_PIPELINE selects
+// Hybrid-B's bricks, otherwise sphere tracing (SDF-only, Hybrid-A, a hybrid's coarse sdf pass).
+#ifdef MELDRT_BRICK_PIPELINE
+bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, out float tHit) {
+    HybridHit h;
+    bool found = intersectBrickEntry(frame, entry, worldRay, tMin, tMax, tHit, h);
+    if (found) g_hybridHit = h;
+    return found;
+}
+#else
 bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, out float tHit) {
     if (frame.pipeline != PIPELINE_HYBRID_A) return intersectSdfEntry(frame, entry, worldRay, tMin, tMax, tHit);
     HybridHit h;
@@ -82,5 +110,6 @@ bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, 
     g_hybridHit = h;
     return true;
 }
+#endif
 
 #endif

@@ -1,0 +1,150 @@
+#include "frame/brick_schedule.h"
+
+#include "core/error.h"
+#include "sdf/cpu_sdf_data.h"
+#include "shared/brick_layout.h"
+
+#include <algorithm>
+#include <utility>
+
+namespace meldrt {
+
+namespace {
+
+bool boxesOverlap(const Aabb& a, const gpu::GpuBox& b) {
+    return a.lo.x <= b.hi.x && b.lo.x <= a.hi.x && a.lo.y <= b.hi.y && b.lo.y <= a.hi.y && a.lo.z <= b.hi.z &&
+           b.lo.z <= a.hi.z;
+}
+
+} // namespace
+
+uint32_t BrickScheduler::allocate() {
+    if (!freeSlots_.empty()) {
+        uint32_t s = freeSlots_.back();
+        freeSlots_.pop_back();
+        return s;
+    }
+    return slotCount_++;
+}
+
+void BrickScheduler::release(uint32_t slot) { freeSlots_.push_back(slot); }
+
+void BrickScheduler::reset() {
+    instances_.clear();
+    baseSlot_.clear();
+    freeSlots_.clear();
+    slotCount_ = 0;
+}
+
+BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate mode) {
+    if (frame.entryInstance.size() != frame.entries.size()) throw Error("BrickScheduler: frame without entry instances");
+    uint32_t op = frame.constants.blendOperator;
+    float radius = frame.constants.blendRadius;
+    // A new mode starts from scratch; new blend parameters invalidate every value.
+    if (!haveMode_ || mode != mode_) reset();
+    bool blendChanged = haveMode_ && (op != blendOp_ || radius != blendRadius_);
+    // Base slots hold the one-contributor blend, which depends on the operator and radius too.
+    if (blendChanged)
+        for (uint32_t& s : baseSlot_)
+            if (s != kNoSlot) release(std::exchange(s, kNoSlot));
+    haveMode_ = true;
+    mode_ = mode;
+    blendOp_ = op;
+    blendRadius_ = radius;
+    instances_.resize(scene.instances.size());
+    baseSlot_.resize(set_->bricks.size(), kNoSlot);
+
+    // Contributor lists as the shaders gather them.
+    CpuSdfData proximity{{}, {}, frame.proximity, frame.entryBounds};
+    CpuSdfData::Bind bind(proximity);
+
+    BrickPlan plan;
+    std::vector<bool> moved(scene.instances.size(), false);
+    for (size_t e = 0; e < frame.entries.size(); ++e) {
+        if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
+        uint32_t i = frame.entryInstance[e];
+        moved[i] = !instances_[i].seen || instances_[i].worldFromObject != frame.entries[e].worldFromObject;
+    }
+    for (uint32_t e = 0; e < frame.entries.size(); ++e) {
+        gpu::GpuInstance& entry = frame.entries[e];
+        if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
+        uint32_t i = frame.entryInstance[e];
+        const gpu::GpuBrickObject& bo = set_->objects[entry.objectIndex];
+        InstanceState& st = instances_[i];
+        st.bricks.resize(bo.brickCount);
+        entry.brickSlotOffset = uint32_t(plan.slotTable.size());
+        plan.bricksTotal += bo.brickCount;
+        gpu::ContributorList list = gpu::gatherContributors(e);
+        for (uint32_t b = 0; b < bo.brickCount; ++b) {
+            const gpu::GpuBrick& brick = set_->bricks[bo.firstBrick + b];
+            Aabb local;
+            local.lo = brick.lo;
+            local.hi = brick.hi;
+            Aabb world = transformAabb(entry.worldFromObject, local);
+            gpu::GpuBrickWork w{};
+            w.entry = e;
+            w.brick = bo.firstBrick + b;
+            w.ids[0] = e;
+            w.count = 1;
+            std::vector<uint32_t> contributors{i};
+            for (uint32_t k = 1; k < list.count; ++k)
+                if (boxesOverlap(world, frame.entryBounds[list.ids[k]])) {
+                    w.ids[w.count++] = list.ids[k];
+                    contributors.push_back(frame.entryInstance[list.ids[k]]);
+                }
+            for (uint32_t k = w.count; k < gpu::BRICK_MAX_CONTRIBUTORS; ++k) w.ids[k] = e;
+            BrickState& bs = st.bricks[b];
+            bool reached = w.count > 1;
+            if (mode == BrickUpdate::Incremental && !reached) {
+                if (bs.slot != kNoSlot) release(bs.slot);
+                bs.slot = kNoSlot;
+                bs.contributors.clear();
+                uint32_t& base = baseSlot_[bo.firstBrick + b];
+                if (base == kNoSlot) { // the object's unblended field in this brick, computed once
+                    base = allocate();
+                    w.slot = base;
+                    plan.work.push_back(w);
+                }
+                plan.slotTable.push_back(base);
+                continue;
+            }
+            bool refresh = mode == BrickUpdate::Full || blendChanged || bs.slot == kNoSlot ||
+                           bs.contributors != contributors;
+            for (uint32_t c : contributors) refresh = refresh || moved[c];
+            if (bs.slot == kNoSlot) bs.slot = allocate();
+            bs.contributors = std::move(contributors);
+            w.slot = bs.slot;
+            if (refresh) plan.work.push_back(w);
+            plan.slotTable.push_back(bs.slot);
+            ++plan.ownSlots;
+        }
+    }
+    for (uint32_t e = 0; e < frame.entries.size(); ++e)
+        if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL) {
+            instances_[frame.entryInstance[e]].seen = true;
+            instances_[frame.entryInstance[e]].worldFromObject = frame.entries[e].worldFromObject;
+        }
+    if (plan.slotTable.empty()) plan.slotTable.push_back(0);
+    plan.slotCount = std::max(1u, slotCount_);
+    return plan;
+}
+
+void runBrickWorkCpu(const gpu::FrameConstants& fc, const BrickPlan& plan, CpuBrickData& data) {
+    data.slots = plan.slotTable;
+    data.texels.resize(size_t(plan.slotCount) * gpu::BRICK_TEXELS, glm::vec4(0.0f));
+    data.active.resize(plan.slotCount, 0u);
+    for (const gpu::GpuBrickWork& w : plan.work) {
+        bool anyNegative = false, anyNonNegative = false;
+        for (uint32_t z = 0; z < gpu::BRICK_TEXELS_PER_AXIS; ++z)
+            for (uint32_t y = 0; y < gpu::BRICK_TEXELS_PER_AXIS; ++y)
+                for (uint32_t x = 0; x < gpu::BRICK_TEXELS_PER_AXIS; ++x) {
+                    glm::vec4 t = gpu::brickUpdateTexel(fc, w, glm::uvec3(x, y, z));
+                    data.texels[gpu::brickTexelIndex(w.slot, x, y, z)] = t;
+                    (t.w < 0.0f ? anyNegative : anyNonNegative) = true;
+                }
+        data.active[w.slot] = ((anyNegative && anyNonNegative) ? gpu::BRICK_ACTIVE_BIT : 0u) |
+                              (w.count << gpu::BRICK_CONTRIBUTOR_SHIFT);
+    }
+}
+
+} // namespace meldrt

@@ -1,0 +1,73 @@
+// Hybrid-B brick scheduling (CPU, per frame): which slot each (instance, brick) reads and which
+// bricks the update pass must refresh.
+//
+// Every brick of instance i is blended only from the contributors that can reach it: i itself
+// and those of i's proximity list (gatherContributors) whose padded world box overlaps the
+// brick's world box. A brick reached by nobody else is exactly i's unblended field, so it reads
+// the "base" slot of that object brick, shared by all the object's instances and computed once;
+// only reached bricks get a slot of their own.
+//
+// Incremental update (default): a reached brick is refreshed when it got its slot this frame,
+// when its contributor set changed, when any of its contributors moved, or when the blend
+// parameters changed. Since its texels depend on nothing else, its values equal those a full
+// update would compute; a frame where nothing moved refreshes nothing.
+// Full update (the thesis's scheme, for comparison): every brick of every instance has its own
+// slot and is refreshed every frame.
+#pragma once
+
+#include "frame/frame_setup.h"
+#include "sdf/brick_set.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace meldrt {
+
+struct BrickPlan {
+    std::vector<uint32_t> slotTable;        // read through GpuInstance::brickSlotOffset
+    std::vector<gpu::GpuBrickWork> work;    // refreshes of this frame (base slots included)
+    uint32_t slotCount = 0;                 // slots the texel/active buffers must hold
+    uint32_t bricksTotal = 0;               // bricks of all hybrid instances this frame
+    uint32_t ownSlots = 0;                  // slots in use that are not base slots
+};
+
+class BrickScheduler {
+public:
+    explicit BrickScheduler(const BrickSetData& set) : set_(&set) {}
+
+    // Plans one Hybrid-B frame and writes each procedural entry's brickSlotOffset.
+    BrickPlan plan(const Scene& scene, FrameData& frame, BrickUpdate mode);
+
+private:
+    static constexpr uint32_t kNoSlot = 0xFFFFFFFFu;
+    struct BrickState {
+        uint32_t slot = kNoSlot;              // own slot, kNoSlot when it reads the base slot
+        std::vector<uint32_t> contributors;   // scene instances it was last computed from
+    };
+    struct InstanceState {
+        bool seen = false;
+        glm::mat4 worldFromObject{0.0f};
+        std::vector<BrickState> bricks;
+    };
+
+    uint32_t allocate();
+    void release(uint32_t slot);
+    void reset();
+
+    const BrickSetData* set_;
+    std::vector<InstanceState> instances_;
+    std::vector<uint32_t> baseSlot_;  // per brick of the set: its unblended slot, kNoSlot until computed
+    std::vector<uint32_t> freeSlots_;
+    uint32_t slotCount_ = 0;
+    bool haveMode_ = false;
+    BrickUpdate mode_ = BrickUpdate::Incremental;
+    uint32_t blendOp_ = 0;
+    float blendRadius_ = -1.0f;
+};
+
+// The update pass on the CPU: runs every work item with the shared per-texel function and
+// writes texels and active words into `data` (grown to plan.slotCount). Needs the frame's
+// instances and SDF data bound (CpuSdfScene::Bind or equivalent) besides `data`'s brick set.
+void runBrickWorkCpu(const gpu::FrameConstants& fc, const BrickPlan& plan, CpuBrickData& data);
+
+} // namespace meldrt

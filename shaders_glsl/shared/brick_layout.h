@@ -1,0 +1,56 @@
+// Hybrid-B brick addressing and the per-texel update (see brick_trace.h for the storage scheme),
+// shared by the update pass, the traversal and the C++ scheduler/reference.
+#ifndef MELDRT_SHARED_BRICK_LAYOUT_H
+#define MELDRT_SHARED_BRICK_LAYOUT_H
+
+#include "gpu_types.h"
+#include "proximity.h"
+#include "sdf_field.h"
+
+MELDRT_NAMESPACE_BEGIN
+
+#ifdef __cplusplus
+GpuBrickObject fetchBrickObject(uint objectIndex);
+GpuBrick fetchBrick(uint brick);
+#endif
+
+// A DDA through 9^3 voxels visits at most 9 + 9 + 9 - 2 cells; the loop bound leaves a margin.
+SHARED_CONST int BRICK_DDA_MAX_STEPS = 28;
+
+// Active word of a slot (see brick_trace.h).
+SHARED_CONST uint BRICK_ACTIVE_BIT = 1u;
+SHARED_CONST uint BRICK_CONTRIBUTOR_SHIFT = 8u;
+
+SHARED_INLINE uvec3 brickCoord(IN(GpuBrick) b) {
+    return uvec3(b.coord & 1023u, (b.coord >> 10u) & 1023u, (b.coord >> 20u) & 1023u);
+}
+
+// Object-space position of texel `local` (0..9 per axis) of brick b.
+SHARED_INLINE vec3 brickTexelPoint(IN(GpuBrickObject) bo, IN(GpuBrick) b, IN(uvec3) local) {
+    vec3 g = vec3(brickCoord(b) * BRICK_VOXELS + local);
+    return bo.origin + bo.voxelSize * g;
+}
+
+SHARED_INLINE uint brickTexelIndex(uint slot, uint x, uint y, uint z) {
+    return slot * BRICK_TEXELS + (z * BRICK_TEXELS_PER_AXIS + y) * BRICK_TEXELS_PER_AXIS + x;
+}
+
+// The update pass for one texel: the blend of the work item's contributors at the texel,
+// converted to the instance's object space (distance / scale, normal rotated back).
+SHARED_INLINE vec4 brickUpdateTexel(IN(FrameConstants) fc, IN(GpuBrickWork) work, IN(uvec3) local) {
+    GpuInstance inst = fetchInstance(work.entry);
+    GpuBrickObject bo = fetchBrickObject(inst.objectIndex);
+    GpuBrick b = fetchBrick(work.brick);
+    vec3 pWorld = vec3(inst.worldFromObject * vec4(brickTexelPoint(bo, b, local), 1.0f));
+    ContributorList list;
+    for (uint k = 0u; k < MAX_BLEND_CONTRIBUTORS; ++k) list.ids[k] = k < work.count ? work.ids[k] : work.entry;
+    list.count = work.count;
+    list.overflow = 0u;
+    FieldSample s = evalBlendedField(pWorld, list, fc.blendOperator, fc.blendRadius, false);
+    vec3 n = sdfSafeNormalize(mat3(inst.objectFromWorld) * s.normal, vec3(0.0f, 1.0f, 0.0f));
+    return vec4(n, s.distance / max(inst.scale, 1e-12f));
+}
+
+MELDRT_NAMESPACE_END
+
+#endif

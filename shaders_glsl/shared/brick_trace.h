@@ -1,0 +1,299 @@
+// Hybrid-B (thesis 3.4, after Soederlund, Evans and Akenine-Moeller 2022): the blended field of
+// each instance is stored in bricks of 10^3 texels (9^3 voxels) near its surface; a ray entering
+// a brick walks its voxels with a 3D DDA and solves the trilinear cubic (voxel_cubic.h) in the
+// first voxel whose corners change sign. Shared by the update pass (brick_update.comp), the rt
+// intersection shader, the compute backend's brick-BVH walk and the C++ reference.
+//
+// Storage. Bricks are per object (GpuBrick, object space, shared by its instances); the values
+// are per (instance, brick) through one indirection, the slot table: entry e's brick b reads
+// slot fetchBrickSlot(inst.brickSlotOffset + b - firstBrick). A slot holds 1000 texels
+// vec4(object-space normal, object-space distance) and one active word. Bricks that no other
+// instance reaches share their object's "base" slot (the unblended field), so only bricks the
+// blend can change cost memory and update work per instance (see engine/frame/brick_schedule.h).
+//
+// Active word of a slot: bit 0 = its texels hold both signs; bits 8.. = number of blend
+// contributors the texels were computed from (1: the unblended field, so the blend cannot have
+// moved the surface there).
+//
+// The includer defines, besides what sdf_trace.h and hybrid.h need:
+//   GpuBrickObject fetchBrickObject(uint objectIndex);
+//   GpuBrick fetchBrick(uint brick);
+//   uint fetchBrickSlot(uint i);
+//   vec4 fetchBrickTexel(uint i);
+//   uint fetchBrickActive(uint slot);
+//   BvhNode fetchBrickNode(uint i);   // compute backend / C++ only
+//   uint fetchBrickIndex(uint i);
+#ifndef MELDRT_SHARED_BRICK_TRACE_H
+#define MELDRT_SHARED_BRICK_TRACE_H
+
+#include "brick_layout.h"
+#include "hybrid.h"
+#include "voxel_cubic.h"
+
+MELDRT_NAMESPACE_BEGIN
+
+#ifdef __cplusplus
+GpuBrickObject fetchBrickObject(uint objectIndex);
+GpuBrick fetchBrick(uint brick);
+uint fetchBrickSlot(uint i);
+vec4 fetchBrickTexel(uint i);
+uint fetchBrickActive(uint slot);
+BvhNode fetchBrickNode(uint i);
+uint fetchBrickIndex(uint i);
+#endif
+
+// Brick-BVH walk stack (median/SAH trees over <= 2^20 bricks stay far below this depth).
+SHARED_CONST uint BRICK_BVH_STACK_SIZE = 32u;
+
+// Slot of entry `entry`'s brick `brick`.
+SHARED_INLINE uint brickSlotOf(IN(GpuInstance) inst, IN(GpuBrickObject) bo, uint brick) {
+    return fetchBrickSlot(inst.brickSlotOffset + brick - bo.firstBrick);
+}
+
+// The 8 corner distances of voxel `cell` of a slot, in voxel units, in voxel_cubic.h's order.
+SHARED_INLINE void brickVoxelCorners(uint slot, IN(uvec3) cell, float invVoxel, OUT(vec4) lo, OUT(vec4) hi) {
+    uint x = cell.x, y = cell.y, z = cell.z;
+    lo = vec4(fetchBrickTexel(brickTexelIndex(slot, x, y, z)).w, fetchBrickTexel(brickTexelIndex(slot, x + 1u, y, z)).w,
+              fetchBrickTexel(brickTexelIndex(slot, x, y + 1u, z)).w,
+              fetchBrickTexel(brickTexelIndex(slot, x + 1u, y + 1u, z)).w) * invVoxel;
+    hi = vec4(fetchBrickTexel(brickTexelIndex(slot, x, y, z + 1u)).w,
+              fetchBrickTexel(brickTexelIndex(slot, x + 1u, y, z + 1u)).w,
+              fetchBrickTexel(brickTexelIndex(slot, x, y + 1u, z + 1u)).w,
+              fetchBrickTexel(brickTexelIndex(slot, x + 1u, y + 1u, z + 1u)).w) * invVoxel;
+}
+
+// First surface point of a slot's trilinear field along the ray on [tMin, tMax] (world t).
+// The ray goes to brick-voxel space ([0, 9]^3 is the brick) without renormalising, so t stays
+// the world ray's t.
+SHARED_INLINE bool traceBrickSlot(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(GpuBrick) b, uint slot,
+                                  IN(Ray) worldRay, float tMin, float tMax, OUT(float) tHit) {
+    tHit = tMax;
+    Ray objectRay = transformRay(inst.objectFromWorld, worldRay);
+    float invVoxel = 1.0f / bo.voxelSize;
+    vec3 o = (objectRay.origin - b.lo) * invVoxel;
+    vec3 d = objectRay.direction * invVoxel;
+    vec3 invDir = bvhSafeInverse(d);
+    vec3 ta = (vec3(0.0f) - o) * invDir;
+    vec3 tb = (vec3(float(BRICK_VOXELS)) - o) * invDir;
+    vec3 tNear = min(ta, tb);
+    vec3 tFar = max(ta, tb);
+    bvhParallelSlab(d.x, o.x, 0.0f, float(BRICK_VOXELS), tNear.x, tFar.x);
+    bvhParallelSlab(d.y, o.y, 0.0f, float(BRICK_VOXELS), tNear.y, tFar.y);
+    bvhParallelSlab(d.z, o.z, 0.0f, float(BRICK_VOXELS), tNear.z, tFar.z);
+    float tIn = max(max(tNear.x, tNear.y), max(tNear.z, tMin));
+    float tOut = min(min(tFar.x, tFar.y), min(tFar.z, tMax));
+    if (!(tIn <= tOut)) return false;
+    // DDA over the voxels, starting in the one holding the entry point.
+    vec3 pIn = o + tIn * d;
+    ivec3 cell = clamp(ivec3(floor(pIn)), ivec3(0), ivec3(int(BRICK_VOXELS) - 1));
+    ivec3 stepDir = ivec3(d.x > 0.0f ? 1 : -1, d.y > 0.0f ? 1 : -1, d.z > 0.0f ? 1 : -1);
+    vec3 tDelta = abs(invDir);
+    vec3 nextBoundary = vec3(cell) + max(vec3(stepDir), vec3(0.0f));
+    vec3 tNext = (nextBoundary - o) * invDir;
+    if (abs(d.x) < BVH_PARALLEL_EPS) tNext.x = BVH_HUGE;
+    if (abs(d.y) < BVH_PARALLEL_EPS) tNext.y = BVH_HUGE;
+    if (abs(d.z) < BVH_PARALLEL_EPS) tNext.z = BVH_HUGE;
+    float tCell = tIn;
+    // The bound comes from the buffer: with the constant, llvmpipe unrolls the DDA with the
+    // cubic solve inside it and compiles for minutes.
+    int maxSteps = min(int(bo.ddaMaxSteps), BRICK_DDA_MAX_STEPS);
+    for (int i = 0; i < maxSteps; ++i) {
+        float tCellOut = min(min(min(tNext.x, tNext.y), tNext.z), tOut);
+        vec4 lo;
+        vec4 hi;
+        brickVoxelCorners(slot, uvec3(cell), invVoxel, lo, hi);
+        float vmin = min(min(min(lo.x, lo.y), min(lo.z, lo.w)), min(min(hi.x, hi.y), min(hi.z, hi.w)));
+        float vmax = max(max(max(lo.x, lo.y), max(lo.z, lo.w)), max(max(hi.x, hi.y), max(hi.z, hi.w)));
+        if (vmin <= VOXEL_CUBIC_ZERO_EPS && vmax >= -VOXEL_CUBIC_ZERO_EPS) {
+            // Re-centre the cubic on the cell entry: the weights stay convex inside the voxel.
+            vec3 local = o + tCell * d - vec3(cell);
+            vec4 c = voxelCubicCoefficients(lo, hi, local, d);
+            float tr;
+            if (voxelFirstRoot(c, 0.0f, tCellOut - tCell, tr)) {
+                tHit = tCell + tr;
+                return true;
+            }
+        }
+        if (tCellOut >= tOut) break;
+        // Step across the nearest cell boundary.
+        if (tNext.x <= tNext.y && tNext.x <= tNext.z) {
+            cell.x += stepDir.x;
+            tNext.x += tDelta.x;
+        } else if (tNext.y <= tNext.z) {
+            cell.y += stepDir.y;
+            tNext.y += tDelta.y;
+        } else {
+            cell.z += stepDir.z;
+            tNext.z += tDelta.z;
+        }
+        if (any(lessThan(cell, ivec3(0))) || any(greaterThanEqual(cell, ivec3(int(BRICK_VOXELS))))) break;
+        tCell = tCellOut;
+    }
+    return false;
+}
+
+// World-space normal of a slot's field at object point pObject: the trilinear interpolation of
+// the stored normals of the voxel containing it.
+SHARED_INLINE vec3 brickNormal(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(GpuBrick) b, uint slot, IN(vec3) pObject) {
+    vec3 q = (pObject - b.lo) / bo.voxelSize;
+    uvec3 cell = uvec3(clamp(ivec3(floor(q)), ivec3(0), ivec3(int(BRICK_VOXELS) - 1)));
+    vec3 f = clamp(q - vec3(cell), vec3(0.0f), vec3(1.0f));
+    vec4 w = voxelBilinearWeights(f.x, f.y);
+    vec3 n0 = w.x * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x, cell.y, cell.z))) +
+              w.y * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x + 1u, cell.y, cell.z))) +
+              w.z * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x, cell.y + 1u, cell.z))) +
+              w.w * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x + 1u, cell.y + 1u, cell.z)));
+    vec3 n1 = w.x * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x, cell.y, cell.z + 1u))) +
+              w.y * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x + 1u, cell.y, cell.z + 1u))) +
+              w.z * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x, cell.y + 1u, cell.z + 1u))) +
+              w.w * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x + 1u, cell.y + 1u, cell.z + 1u)));
+    vec3 n = mix(n0, n1, f.z);
+    return sdfSafeNormalize(mat3(inst.worldFromObject) * n, vec3(0.0f, 1.0f, 0.0f));
+}
+
+SHARED_INLINE HybridHit emptyHybridHit(float tMax) {
+    HybridHit h;
+    h.t = tMax;
+    h.alpha = 0.0f;
+    h.tSdf = tMax;
+    h.triEntry = BVH_INVALID_INDEX;
+    h.triIndex = BVH_INVALID_INDEX;
+    h.bary = vec2(0.0f);
+    h.brick = BVH_INVALID_INDEX;
+    return h;
+}
+
+// One brick of one entry, as the intersection program sees it. pipeline PIPELINE_HYBRID_B_SDF:
+// the brick field alone. PIPELINE_HYBRID_B: the brick's first root and the entry's nearest
+// hybrid triangle, composed as in Hybrid-A (hybrid.h). An inactive brick that holds no
+// triangles is rejected at once; one that holds triangles still reports the triangle, so thin
+// mesh parts the coarse field misses are not lost.
+SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick, IN(Ray) worldRay, float tMin,
+                                  float tMax, OUT(float) tHit, OUT(HybridHit) h) {
+    tHit = tMax;
+    h = emptyHybridHit(tMax);
+    GpuInstance inst = fetchInstance(entry);
+    GpuBrickObject bo = fetchBrickObject(inst.objectIndex);
+    GpuBrick b = fetchBrick(brick);
+    uint slot = brickSlotOf(inst, bo, brick);
+    uint activeWord = fetchBrickActive(slot);
+    bool isActive = (activeWord & BRICK_ACTIVE_BIT) != 0u;
+    bool holdsTriangles = (b.flags & BRICK_FLAG_TRIANGLES) != 0u;
+    h.brick = brick;
+    if (fc.pipeline == PIPELINE_HYBRID_B_SDF) {
+        float tS;
+        if (!isActive || !traceBrickSlot(inst, bo, b, slot, worldRay, tMin, tMax, tS)) return false;
+        tHit = tS;
+        h.t = tS;
+        h.alpha = 1.0f;
+        h.tSdf = tS;
+        return true;
+    }
+    if (!isActive && !holdsTriangles) return false;
+    // As in Hybrid-A, both candidates come from segments that do not depend on tMax (the
+    // closest hit so far differs between backends' traversal orders).
+    float tS = RAY_TMAX;
+    bool sdfValid = isActive && traceBrickSlot(inst, bo, b, slot, worldRay, tMin, RAY_TMAX, tS);
+    if (!sdfValid && !holdsTriangles) return false;
+    float t0;
+    float t1;
+    TriangleHit tri;
+    tri.t = RAY_TMAX;
+    tri.instanceIndex = BVH_INVALID_INDEX;
+    tri.triangleIndex = BVH_INVALID_INDEX;
+    tri.barycentrics = vec2(0.0f);
+    bool triValid = false;
+    if (clipToSdfEntry(inst, fc.blendRadius, worldRay, tMin, RAY_TMAX, t0, t1))
+        triValid = backendHybridTriangle(worldRay, t0, t1, tri);
+    if (!sdfValid && !triValid) return false;
+    Candidate sdf;
+    sdf.valid = sdfValid;
+    sdf.t = tS;
+    sdf.normal = vec3(0.0f);
+    sdf.color = vec3(0.0f);
+    float influence = 0.0f;
+    if (sdfValid) {
+        vec3 p = worldRay.origin + tS * worldRay.direction;
+        sdf.normal = brickNormal(inst, bo, b, slot, vec3(inst.objectFromWorld * vec4(p, 1.0f)));
+        // Texels computed from the instance alone: the blend cannot have moved this surface.
+        if ((activeWord >> BRICK_CONTRIBUTOR_SHIFT) > 1u) {
+            ContributorList list = gatherContributors(entry);
+            influence = blendInfluence(inst, p, evalBlendedDistance(p, list, fc.blendOperator, fc.blendRadius, false));
+        }
+    }
+    Composite c = composeHit(triangleCandidate(worldRay, triValid, tri), sdf, influence, fc.compositionLower,
+                             fc.compositionUpper);
+    if (!c.valid || !(c.t < tMax) || !(c.t >= tMin)) return false;
+    tHit = c.t;
+    h.t = c.t;
+    h.alpha = c.source;
+    h.tSdf = tS;
+    if (triValid) {
+        h.triEntry = tri.instanceIndex;
+        h.triIndex = tri.triangleIndex;
+        h.bary = tri.barycentrics;
+    }
+    return true;
+}
+
+// Compute backend / C++: every brick of the entry's object that the ray's box test reaches,
+// through the object's brick BVH (object space), keeping the closest accepted result.
+SHARED_INLINE bool intersectBrickEntry(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
+                                       OUT(float) tHit, OUT(HybridHit) best) {
+    tHit = tMax;
+    best = emptyHybridHit(tMax);
+    GpuInstance inst = fetchInstance(entry);
+    GpuBrickObject bo = fetchBrickObject(inst.objectIndex);
+    if (bo.brickCount == 0u) return false;
+    Ray objectRay = transformRay(inst.objectFromWorld, worldRay);
+    vec3 invDir = bvhSafeInverse(objectRay.direction);
+    uint stack[BRICK_BVH_STACK_SIZE];
+    uint sp = 0u;
+    stack[sp++] = bo.nodeOffset;
+    bool found = false;
+    while (sp > 0u) {
+        BvhNode node = fetchBrickNode(stack[--sp]);
+        float tEnter;
+        if (!intersectAabb(objectRay, invDir, node.lo, node.hi, tMin, bvhWidenFar(tHit), tEnter)) continue;
+        if (node.count == 0u) {
+            if (sp + 2u > BRICK_BVH_STACK_SIZE) continue; // cannot happen for the trees we build
+            stack[sp++] = bo.nodeOffset + node.first + 1u;
+            stack[sp++] = bo.nodeOffset + node.first;
+            continue;
+        }
+        for (uint k = 0u; k < node.count; ++k) {
+            uint brick = bo.firstBrick + fetchBrickIndex(bo.indexOffset + node.first + k);
+            float t;
+            HybridHit h;
+            if (intersectBrick(fc, entry, brick, worldRay, tMin, tHit, t, h)) {
+                tHit = t;
+                best = h;
+                found = true;
+            }
+        }
+    }
+    return found;
+}
+
+// Shaded surface of a Hybrid-B result: the brick normal and the blended colour at the SDF hit,
+// mixed with the triangle's by alpha as in hybridSurface.
+SHARED_INLINE SurfacePoint brickSurface(IN(FrameConstants) fc, IN(Ray) ray, uint entry, IN(HybridHit) h) {
+    GpuInstance inst = fetchInstance(entry);
+    GpuBrickObject bo = fetchBrickObject(inst.objectIndex);
+    GpuBrick b = fetchBrick(h.brick);
+    SurfacePoint s;
+    s.position = ray.origin + h.tSdf * ray.direction;
+    s.shadingNormal = brickNormal(inst, bo, b, brickSlotOf(inst, bo, h.brick), vec3(inst.objectFromWorld * vec4(s.position, 1.0f)));
+    s.geometricNormal = s.shadingNormal;
+    ContributorList list = gatherContributors(entry);
+    s.albedo = evalBlendedField(s.position, list, fc.blendOperator, fc.blendRadius, false).color;
+    if (h.alpha >= 1.0f || h.triEntry == BVH_INVALID_INDEX) {
+        s.position = ray.origin + h.t * ray.direction;
+        return s;
+    }
+    return hybridMix(ray, h, s);
+}
+
+MELDRT_NAMESPACE_END
+
+#endif

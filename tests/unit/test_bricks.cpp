@@ -1,0 +1,219 @@
+// Hybrid-B on the CPU: brick-set extraction (coverage of the zero crossing and the padded band),
+// the scheduler (incremental refreshes equal a full update after animated frames, static frames
+// refresh nothing) and the C++ reference render of the brick pipeline.
+#include "accel/cpu_scene_bvh.h"
+#include "frame/brick_schedule.h"
+#include "frame/cpu_reference.h"
+#include "frame/sdf_scene.h"
+#include "sdf/cpu_sdf_data.h"
+#include "sdf/sdf_cache.h"
+#include "shared/brick_layout.h"
+
+#include <catch2/catch_test_macros.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+using namespace meldrt;
+
+namespace {
+
+Scene loadTestScene(const char* relative) { return loadScene(std::string(MELDRT_SOURCE_DIR) + "/" + relative); }
+
+SdfSceneData coarseFields(const Scene& scene) { return buildSdfSceneData(scene, {true, false}, defaultSdfCacheDir()); }
+
+// The value a (procedural entry, brick) reads after a frame: its slot's texels.
+struct BrickValues {
+    std::vector<glm::vec4> texels;
+    uint32_t active;
+};
+
+// Runs Hybrid-B frames at the given times with one scheduler, evaluating every work item on the
+// CPU, and returns per (scene instance, object brick) the values read after the last frame,
+// plus the number of refreshed bricks per frame.
+struct FrameRun {
+    std::map<std::pair<uint32_t, uint32_t>, BrickValues> values;
+    std::vector<size_t> refreshed;
+};
+
+FrameRun runFrames(const Scene& scene, const SdfSceneData& fields, const BrickSetData& set, BrickUpdate mode,
+                   const std::vector<float>& times) {
+    GeometryBuffers geometry = buildGeometryBuffers(scene.meshes);
+    BrickScheduler scheduler(set);
+    CpuBrickData data;
+    data.set = &set;
+    FrameRun run;
+    for (float t : times) {
+        FrameDesc desc{scene.render.width, scene.render.height, t, PipelineKind::HybridB};
+        desc.brickUpdate = mode;
+        FrameData frame = prepareFrame(scene, geometry, desc, &set.objectBounds);
+        BrickPlan plan = scheduler.plan(scene, frame, mode);
+        run.refreshed.push_back(plan.work.size());
+        CpuTraceScene trace = CpuTraceScene::fromBuffers(buildGeometryBuffers(scene.meshes), frame.entries, frame.entryBvh);
+        CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
+        CpuTraceScene::Bind bt(trace);
+        CpuSdfData::Bind bs(sdf);
+        CpuBrickData::Bind bb(data);
+        runBrickWorkCpu(frame.constants, plan, data);
+        if (t != times.back()) continue;
+        for (uint32_t e = 0; e < frame.entries.size(); ++e) {
+            const gpu::GpuInstance& inst = frame.entries[e];
+            if (inst.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
+            const gpu::GpuBrickObject& bo = set.objects[inst.objectIndex];
+            for (uint32_t b = 0; b < bo.brickCount; ++b) {
+                uint32_t slot = plan.slotTable[inst.brickSlotOffset + b];
+                BrickValues v;
+                v.texels.assign(data.texels.begin() + size_t(slot) * gpu::BRICK_TEXELS,
+                                data.texels.begin() + size_t(slot + 1) * gpu::BRICK_TEXELS);
+                v.active = data.active[slot];
+                run.values[{frame.entryInstance[e], b}] = v;
+            }
+        }
+    }
+    return run;
+}
+
+} // namespace
+
+TEST_CASE("brick set covers every voxel with a zero crossing and the padded band", "[bricks]") {
+    Scene scene = loadTestScene("scenes/default.json"); // Suzanne (grid) and four primitives
+    SdfSceneData fields = coarseFields(scene);
+    BrickSetData set = buildBrickSet(scene, fields.objects, fields.gridValues);
+    CpuSdfData data{fields.gridValues, fields.objects, {}, {}};
+    CpuSdfData::Bind bind(data);
+    uint32_t checkedVoxels = 0;
+    for (uint32_t o = 0; o < scene.objects.size(); ++o) {
+        const gpu::GpuBrickObject& bo = set.objects[o];
+        if (scene.objects[o].type != ObjectType::Hybrid) {
+            CHECK(bo.brickCount == 0);
+            continue;
+        }
+        REQUIRE(bo.brickCount > 0);
+        float pad = brickPadding(scene, o);
+        // Which lattice bricks were kept.
+        std::vector<bool> kept(size_t(bo.dims.x) * bo.dims.y * bo.dims.z, false);
+        for (uint32_t b = 0; b < bo.brickCount; ++b) {
+            glm::uvec3 c = gpu::brickCoord(set.bricks[bo.firstBrick + b]);
+            kept[(size_t(c.z) * bo.dims.y + c.y) * bo.dims.x + c.x] = true;
+            // Brick boxes are their 9^3 voxels, and lie in the object's bounds.
+            glm::vec3 size = set.bricks[bo.firstBrick + b].hi - set.bricks[bo.firstBrick + b].lo;
+            CHECK(std::abs(size.x - 9.0f * bo.voxelSize) < 1e-5f);
+        }
+        // Every voxel of the lattice whose corners change sign or reach into [0, pad] must lie
+        // in a kept brick.
+        uint32_t n = bo.dims.x * gpu::BRICK_VOXELS;
+        for (uint32_t z = 0; z < n; ++z)
+            for (uint32_t y = 0; y < n; ++y)
+                for (uint32_t x = 0; x < n; ++x) {
+                    float vmin = INFINITY, vmax = -INFINITY;
+                    for (uint32_t c = 0; c < 8; ++c) {
+                        glm::vec3 g(x + (c & 1), y + ((c >> 1) & 1), z + ((c >> 2) & 1));
+                        float v = gpu::objectFieldDistance(fields.objects[o], bo.origin + bo.voxelSize * g, false);
+                        vmin = std::min(vmin, v);
+                        vmax = std::max(vmax, v);
+                    }
+                    bool needed = vmin <= pad && vmax >= 0.0f;
+                    if (!needed) continue;
+                    ++checkedVoxels;
+                    glm::uvec3 bc(x / gpu::BRICK_VOXELS, y / gpu::BRICK_VOXELS, z / gpu::BRICK_VOXELS);
+                    bool inKept = kept[(size_t(bc.z) * bo.dims.y + bc.y) * bo.dims.x + bc.x];
+                    if (!inKept) FAIL("object " << o << " voxel " << x << "," << y << "," << z << " not covered");
+                }
+        // The lattice covers the padded model cube.
+        CHECK(bo.origin.x <= -(gpu::MODEL_HALF_EXTENT + pad));
+        CHECK(bo.origin.x + bo.dims.x * 9.0f * bo.voxelSize >= gpu::MODEL_HALF_EXTENT + pad);
+        // Candidates are sparse: well under the whole lattice.
+        CHECK(bo.brickCount < bo.dims.x * bo.dims.y * bo.dims.z);
+    }
+    CHECK(checkedVoxels > 100000);
+    // Triangles: every vertex of Suzanne lies in a brick flagged as holding triangles.
+    const Object& monkey = scene.objects[0];
+    const gpu::GpuBrickObject& bo = set.objects[0];
+    for (const glm::vec3& p : scene.meshes[monkey.meshIndex].positions) {
+        glm::ivec3 c = glm::ivec3(glm::floor((p - bo.origin) / (9.0f * bo.voxelSize)));
+        bool found = false;
+        for (uint32_t b = 0; b < bo.brickCount && !found; ++b) {
+            const gpu::GpuBrick& brick = set.bricks[bo.firstBrick + b];
+            found = glm::ivec3(gpu::brickCoord(brick)) == c && (brick.flags & gpu::BRICK_FLAG_TRIANGLES) != 0;
+        }
+        REQUIRE(found);
+    }
+}
+
+TEST_CASE("incremental brick updates equal a full update after animated frames", "[bricks]") {
+    // The default scene's ball oscillates into and out of reach of the monkey and the pill.
+    Scene scene = loadTestScene("scenes/default.json");
+    scene.instances[1].animation.amplitude = 0.3f;
+    scene.instances[3].animation = scene.instances[1].animation;
+    scene.instances[3].animation.axis = glm::vec3(0, 0, 1);
+    scene.instances[3].animation.phase = 0.3f;
+    SdfSceneData fields = coarseFields(scene);
+    BrickSetData set = buildBrickSet(scene, fields.objects, fields.gridValues);
+    std::vector<float> times{0.0f, 0.7f, 0.7f, 1.9f, 2.6f, 3.1f};
+    FrameRun full = runFrames(scene, fields, set, BrickUpdate::Full, times);
+    FrameRun incremental = runFrames(scene, fields, set, BrickUpdate::Incremental, times);
+    REQUIRE(full.values.size() == incremental.values.size());
+    float worst = 0.0f;
+    uint32_t activeMismatch = 0;
+    for (const auto& [key, f] : full.values) {
+        const BrickValues& inc = incremental.values.at(key);
+        for (uint32_t t = 0; t < gpu::BRICK_TEXELS; ++t) {
+            // Relative to the value: base slots reach the value through another instance's
+            // transform, a few ulps apart.
+            float scale = std::max(1.0f, std::abs(f.texels[t].w));
+            worst = std::max(worst, std::abs(f.texels[t].w - inc.texels[t].w) / scale);
+            worst = std::max(worst, glm::length(glm::vec3(f.texels[t]) - glm::vec3(inc.texels[t])) * 1e-2f);
+        }
+        if (f.active != inc.active && activeMismatch < 5)
+            UNSCOPED_INFO("instance " << key.first << " brick " << key.second << " active " << f.active << " vs " << inc.active);
+        activeMismatch += f.active != inc.active;
+    }
+    INFO("worst texel difference " << worst);
+    CHECK(worst <= 1e-5f);
+    CHECK(activeMismatch == 0);
+    // Full refreshes every brick every frame; incremental far fewer, and none on the repeated time.
+    for (size_t f = 0; f < times.size(); ++f) CHECK(incremental.refreshed[f] <= full.refreshed[f]);
+    CHECK(incremental.refreshed[2] == 0);
+    CHECK(incremental.refreshed[1] < full.refreshed[1]);
+}
+
+TEST_CASE("a static frame refreshes no brick; moving one instance refreshes only bricks it reaches", "[bricks]") {
+    Scene scene = loadTestScene("scenes/default.json");
+    SdfSceneData fields = coarseFields(scene);
+    BrickSetData set = buildBrickSet(scene, fields.objects, fields.gridValues);
+    FrameRun run = runFrames(scene, fields, set, BrickUpdate::Incremental, {0.0f, 0.0f, 0.0f, 1.0f});
+    CHECK(run.refreshed[0] > 0);
+    CHECK(run.refreshed[1] == 0);
+    CHECK(run.refreshed[2] == 0);
+    // The ball moved: only bricks of the ball and of instances within its reach refresh, which
+    // excludes the crate and the ring (out of every mover's reach) — fewer than the first frame.
+    CHECK(run.refreshed[3] > 0);
+    CHECK(run.refreshed[3] < run.refreshed[0]);
+}
+
+TEST_CASE("the active word says whether a brick's texels change sign", "[bricks]") {
+    Scene scene = loadTestScene("scenes/default.json");
+    SdfSceneData fields = coarseFields(scene);
+    BrickSetData set = buildBrickSet(scene, fields.objects, fields.gridValues);
+    FrameRun run = runFrames(scene, fields, set, BrickUpdate::Incremental, {0.0f});
+    uint32_t active = 0;
+    for (const auto& [key, v] : run.values) {
+        bool neg = false, nonNeg = false;
+        for (const glm::vec4& t : v.texels) (t.w < 0.0f ? neg : nonNeg) = true;
+        REQUIRE(((v.active & gpu::BRICK_ACTIVE_BIT) != 0) == (neg && nonNeg));
+        REQUIRE((v.active >> gpu::BRICK_CONTRIBUTOR_SHIFT) >= 1u);
+        active += (v.active & gpu::BRICK_ACTIVE_BIT) != 0;
+    }
+    CHECK(active > 0);
+    CHECK(active < run.values.size());
+}
+
+TEST_CASE("debug: reference hybrid-b render", "[.debug]") {
+    Scene scene = loadTestScene(std::getenv("DBG_SCENE"));
+    FrameDesc desc{64, 36, 0.0f, PipelineKind::HybridB};
+    AovImage img = renderReference(scene, desc);
+    uint32_t hits = 0;
+    for (auto& p : img.pixels) hits += std::isfinite(p.depth);
+    WARN("hits " << hits);
+}
