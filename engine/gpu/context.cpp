@@ -90,6 +90,22 @@ const char* deviceTypeName(VkPhysicalDeviceType t) {
     }
 }
 
+// The first queue family that can run the renderer (compute) and the overlay (graphics) and
+// present to `surface`; -1 if there is none.
+int presentQueueFamily(VkPhysicalDevice pd, VkSurfaceKHR surface) {
+    uint32_t n = 0;
+    vkGetPhysicalDeviceQueueFamilyProperties(pd, &n, nullptr);
+    std::vector<VkQueueFamilyProperties> families(n);
+    vkGetPhysicalDeviceQueueFamilyProperties(pd, &n, families.data());
+    const VkQueueFlags needed = VK_QUEUE_GRAPHICS_BIT | VK_QUEUE_COMPUTE_BIT;
+    for (uint32_t i = 0; i < n; ++i) {
+        if ((families[i].queueFlags & needed) != needed) continue;
+        VkBool32 present = VK_FALSE;
+        if (vkGetPhysicalDeviceSurfaceSupportKHR(pd, i, surface, &present) == VK_SUCCESS && present) return int(i);
+    }
+    return -1;
+}
+
 bool layerAvailable(const char* name) {
     uint32_t n = 0;
     vkEnumerateInstanceLayerProperties(&n, nullptr);
@@ -132,7 +148,11 @@ bool validationRequestedByEnvironment() {
 }
 
 Context::Context(const ContextOptions& options) {
-    createInstance(options.validation);
+    createInstance(options.validation, options.instanceExtensions);
+    if (options.createSurface) {
+        surfaceFactory_ = options.createSurface;
+        surface_ = surfaceFactory_(instance_);
+    }
     pickPhysicalDevice(options.backend);
     createDevice();
 }
@@ -143,6 +163,7 @@ Context::~Context() {
         if (commandPool_) vkDestroyCommandPool(device_, commandPool_, nullptr);
         vkDestroyDevice(device_, nullptr);
     }
+    if (surface_) vkDestroySurfaceKHR(instance_, surface_, nullptr);
     if (messenger_) {
         auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
             vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
@@ -151,7 +172,17 @@ Context::~Context() {
     if (instance_) vkDestroyInstance(instance_, nullptr);
 }
 
-void Context::createInstance(bool validation) {
+void Context::recreateSurface() {
+    if (!surfaceFactory_) throw Error("recreateSurface: this context has no surface");
+    if (surface_) vkDestroySurfaceKHR(instance_, surface_, nullptr);
+    surface_ = VK_NULL_HANDLE;
+    surface_ = surfaceFactory_(instance_);
+    VkBool32 present = VK_FALSE;
+    VK_CHECK(vkGetPhysicalDeviceSurfaceSupportKHR(physicalDevice_, queueFamily_, surface_, &present));
+    if (!present) throw Error("the device's queue cannot present to the recreated window surface");
+}
+
+void Context::createInstance(bool validation, const std::vector<const char*>& extraExtensions) {
     const char* layer = "VK_LAYER_KHRONOS_validation";
     if (validation && !layerAvailable(layer))
         throw Error("validation requested but VK_LAYER_KHRONOS_validation is not installed "
@@ -161,7 +192,7 @@ void Context::createInstance(bool validation) {
     app.pEngineName = "MeldRT";
     app.apiVersion = VK_API_VERSION_1_2;
 
-    std::vector<const char*> extensions;
+    std::vector<const char*> extensions = extraExtensions;
     if (validation) extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
     VkDebugUtilsMessengerCreateInfoEXT dbg{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
     dbg.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
@@ -199,13 +230,15 @@ void Context::pickPhysicalDevice(BackendKind requested) {
         Candidate c = probe(pd);
         if (!c.vulkan12 || !c.computeOk) continue;
         if (requested == BackendKind::RayTracing && !(c.rt && c.rayQuery)) continue;
+        if (surface_ && presentQueueFamily(pd, surface_) < 0) continue;
         if (!found || c.score > best.score) best = c, found = true;
     }
     if (!found) {
         if (requested == BackendKind::RayTracing)
             throw Error("--backend rt: no device has VK_KHR_ray_tracing_pipeline with VK_KHR_ray_query "
                         "and acceleration structures (use --backend compute)");
-        throw Error("no Vulkan 1.2 device with scalar block layout found");
+        throw Error(surface_ ? "no Vulkan 1.2 device with scalar block layout can present to the window"
+                             : "no Vulkan 1.2 device with scalar block layout found");
     }
     physicalDevice_ = best.device;
     report_.deviceName = best.props.deviceName;
@@ -236,8 +269,13 @@ void Context::createDevice() {
     std::vector<VkQueueFamilyProperties> families(n);
     vkGetPhysicalDeviceQueueFamilyProperties(physicalDevice_, &n, families.data());
     bool found = false;
-    for (uint32_t i = 0; i < n && !found; ++i)
-        if (families[i].queueFlags & VK_QUEUE_COMPUTE_BIT) queueFamily_ = i, found = true;
+    if (surface_) {
+        int family = presentQueueFamily(physicalDevice_, surface_);
+        if (family >= 0) queueFamily_ = uint32_t(family), found = true;
+    } else {
+        for (uint32_t i = 0; i < n && !found; ++i)
+            if (families[i].queueFlags & VK_QUEUE_COMPUTE_BIT) queueFamily_ = i, found = true;
+    }
     if (!found) throw Error("the selected device has no compute queue");
 
     float priority = 1.0f;
@@ -265,6 +303,7 @@ void Context::createDevice() {
         extensions.assign(std::begin(kRtExtensions), std::end(kRtExtensions));
         extensions.push_back(VK_KHR_RAY_QUERY_EXTENSION_NAME);
     }
+    if (surface_) extensions.push_back(VK_KHR_SWAPCHAIN_EXTENSION_NAME);
     VkDeviceCreateInfo info{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO, &f2};
     info.queueCreateInfoCount = 1;
     info.pQueueCreateInfos = &q;

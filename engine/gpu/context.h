@@ -8,6 +8,7 @@
 #include <atomic>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace meldrt {
 
@@ -26,9 +27,18 @@ struct DeviceReport {
     BackendKind backend = BackendKind::Compute; // the backend this context was created for
 };
 
+// Creates a window surface for a freshly created instance (the demo passes GLFW's); throws on failure.
+using SurfaceFactory = std::function<VkSurfaceKHR(VkInstance)>;
+
 struct ContextOptions {
     BackendKind backend = BackendKind::Auto;
     bool validation = false; // Khronos validation layer; every message is counted
+    // Presentation (the demo only; empty for headless use, which then behaves exactly as
+    // before): extra instance extensions (the window system's) and the surface to present to.
+    // With a surface, the device must have a graphics+compute queue family that can present
+    // to it, and VK_KHR_swapchain is enabled.
+    std::vector<const char*> instanceExtensions;
+    SurfaceFactory createSurface;
 };
 
 // Validation defaults to the MELDRT_VALIDATION environment variable (1 = on).
@@ -43,7 +53,14 @@ public:
 
     const DeviceReport& report() const { return report_; }
     BackendKind backend() const { return report_.backend; }
+    VkInstance instance() const { return instance_; }
     VkDevice device() const { return device_; }
+    uint32_t queueFamily() const { return queueFamily_; }
+    // The presentation surface (VK_NULL_HANDLE for headless contexts).
+    VkSurfaceKHR surface() const { return surface_; }
+    // Replaces a lost surface with a new one from the factory; the caller must have destroyed
+    // every swapchain of the old one. Throws Error if the device cannot present to the new one.
+    void recreateSurface();
     VkPhysicalDevice physicalDevice() const { return physicalDevice_; }
     VkQueue queue() const { return queue_; }
     const VkPhysicalDeviceRayTracingPipelinePropertiesKHR& rtProperties() const { return rtProperties_; }
@@ -71,13 +88,15 @@ public:
     PFN_vkCmdTraceRaysKHR vkCmdTraceRaysKHR = nullptr;
 
 private:
-    void createInstance(bool validation);
+    void createInstance(bool validation, const std::vector<const char*>& extraExtensions);
     void pickPhysicalDevice(BackendKind requested);
     void createDevice();
     void loadRayTracingFunctions();
 
     VkInstance instance_ = VK_NULL_HANDLE;
     VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+    SurfaceFactory surfaceFactory_;
+    VkSurfaceKHR surface_ = VK_NULL_HANDLE;
     VkPhysicalDevice physicalDevice_ = VK_NULL_HANDLE;
     VkDevice device_ = VK_NULL_HANDLE;
     VkQueue queue_ = VK_NULL_HANDLE;
