@@ -62,6 +62,14 @@ if(NOT MELDRT_CPU_ONLY)
   file(GLOB MELDRT_CLI_SOURCES CONFIGURE_DEPENDS engine/cli/*.cpp bench/*.cpp engine/demo/*.cpp)
   add_executable(meldrt ${MELDRT_CLI_SOURCES})
   target_link_libraries(meldrt PRIVATE meldrt_gpu)
+  # `meldrt demo`: GLFW window + Dear ImGui overlay. Debian's libimgui.a carries the GLFW and
+  # Vulkan backends; its pkg-config file adds the stb libraries the font code needs.
+  find_package(glfw3 3.3 REQUIRED)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(MELDRT_IMGUI REQUIRED IMPORTED_TARGET imgui)
+  find_path(MELDRT_IMGUI_BACKENDS imgui_impl_vulkan.h PATHS ${MELDRT_IMGUI_INCLUDE_DIRS} PATH_SUFFIXES backends REQUIRED)
+  target_include_directories(meldrt PRIVATE ${MELDRT_IMGUI_BACKENDS})
+  target_link_libraries(meldrt PRIVATE PkgConfig::MELDRT_IMGUI glfw)
   set_target_properties(meldrt PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}")
 endif()
 
