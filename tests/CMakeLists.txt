@@ -29,4 +29,6 @@ if(NOT MELDRT_CPU_ONLY)
   add_test(NAME "cli: bad input and outputs" COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/run_cli_tests.sh"
     "$<TARGET_FILE:meldrt>" "${PROJECT_SOURCE_DIR}" "${CMAKE_CURRENT_BINARY_DIR}/cli-tmp")
   set_tests_properties("cli: bad input and outputs" PROPERTIES TIMEOUT 600 ENVIRONMENT "MELDRT_VALIDATION=1;${MELDRT_TEST_CACHE}")
+
+  add_subdirectory(demo)
 endif()
