@@ -249,6 +249,9 @@ private:
         const std::array<std::pair<uint32_t, uint32_t>, 4> resizes = {
             {{width_ + 64, height_ + 32}, {std::max(1u, width_ / 2), std::max(1u, height_ / 2)}, {64, 48}, {width_, height_}}};
         size_t nextResize = 0;
+        std::vector<std::function<void()>> script = opt_.testSwitches ? testScript() : std::vector<std::function<void()>>{};
+        size_t nextStep = 0;
+        VkExtent2D shownExtent{0, 0};
         while (!glfwWindowShouldClose(window_) && !g_interrupted) {
             if (++iterations > maxIterations) throw Error("the window could not present " + std::to_string(opt_.frames) + " frames");
             glfwPollEvents();
@@ -275,6 +278,9 @@ private:
             ImGui::Render();
 
             VkExtent2D extent = session_.presenter->extent();
+            if (opt_.testResize && (extent.width != shownExtent.width || extent.height != shownExtent.height))
+                std::fprintf(stderr, "meldrt: demo: swapchain %ux%u\n", extent.width, extent.height);
+            shownExtent = extent;
             FrameDesc desc = frameDesc(extent);
             AovImage image = session_.renderer->render(desc);
             if (pass_ == PassView::Source) applySourceMask(image);
@@ -297,6 +303,7 @@ private:
                 glfwSetWindowSize(window_, int(resizes[nextResize].first), int(resizes[nextResize].second));
                 ++nextResize;
             }
+            if (!script.empty() && presented_ % 3 == 0 && nextStep < script.size()) script[nextStep++]();
             if (opt_.frames && presented_ >= opt_.frames) break;
         }
         return 0;
@@ -323,7 +330,24 @@ private:
     }
 
     // ---- input ----
-    void setStatus(std::string s) { status_ = std::move(s); }
+    void setStatus(std::string s) {
+        status_ = std::move(s);
+        std::fprintf(stderr, "meldrt: demo: %s\n", status_.c_str());
+    }
+
+    // --test-switches: the keys a user would press (through the same handler) and camera moves.
+    std::vector<std::function<void()>> testScript() {
+        std::vector<std::function<void()>> steps;
+        for (int key : {GLFW_KEY_3, GLFW_KEY_TAB, GLFW_KEY_TAB, GLFW_KEY_TAB, GLFW_KEY_TAB, GLFW_KEY_4, GLFW_KEY_O,
+                        GLFW_KEY_RIGHT_BRACKET, GLFW_KEY_EQUAL, GLFW_KEY_EQUAL, GLFW_KEY_MINUS, GLFW_KEY_U, GLFW_KEY_V,
+                        GLFW_KEY_B, GLFW_KEY_B, GLFW_KEY_2, GLFW_KEY_1, GLFW_KEY_SPACE, GLFW_KEY_N, GLFW_KEY_H, GLFW_KEY_H})
+            steps.push_back([this, key] { onKey(key, 0); });
+        steps.push_back([this] { camera_.orbit(0.4f, 0.2f); setStatus("camera orbit"); });
+        steps.push_back([this] { camera_.zoom(3.0f); setStatus("camera zoom"); });
+        steps.push_back([this] { camera_.fly(glm::vec3(0.1f, 0.05f, 0.2f)); setStatus("camera fly"); });
+        steps.push_back([this] { onKey(GLFW_KEY_R, 0); });
+        return steps;
+    }
 
     void selectPipeline(PipelineKind p) {
         if (!isImplemented(p)) {
@@ -347,7 +371,9 @@ private:
         r = std::clamp(r, 0.01f, 2.0f);
         pendingEdits_.push_back([r](Scene& s) { s.blend.radius = r; });
         radiusEdit_ = r;
-        setStatus("blend radius " + std::to_string(r) + ": renderer rebuilt");
+        char text[64];
+        std::snprintf(text, sizeof text, "blend radius %.3f: renderer rebuilt", r);
+        setStatus(text);
     }
 
     void addInstance() {
@@ -396,13 +422,13 @@ private:
             brickUpdate_ = brickUpdate_ == BrickUpdate::Incremental ? BrickUpdate::Full : BrickUpdate::Incremental;
             setStatus(std::string("brick update: ") + toString(brickUpdate_));
             break;
-        case GLFW_KEY_SPACE: paused_ = !paused_; break;
-        case GLFW_KEY_N: paused_ = true, stepOnce_ = true; break;
+        case GLFW_KEY_SPACE: paused_ = !paused_; setStatus(paused_ ? "animation paused" : "animation running"); break;
+        case GLFW_KEY_N: paused_ = true, stepOnce_ = true; setStatus("animation step"); break;
         case GLFW_KEY_EQUAL: case GLFW_KEY_KP_ADD: case GLFW_KEY_INSERT: addInstance(); break;
         case GLFW_KEY_MINUS: case GLFW_KEY_KP_SUBTRACT: case GLFW_KEY_DELETE: removeInstance(); break;
         case GLFW_KEY_R: camera_.reset(); setStatus("camera reset"); break;
-        case GLFW_KEY_V: pendingVsync_ = vsync_ = !vsync_; break;
-        case GLFW_KEY_H: case GLFW_KEY_F1: overlay_ = !overlay_; break;
+        case GLFW_KEY_V: pendingVsync_ = vsync_ = !vsync_; setStatus(vsync_ ? "vsync on" : "vsync off"); break;
+        case GLFW_KEY_H: case GLFW_KEY_F1: overlay_ = !overlay_; setStatus(overlay_ ? "overlay on" : "overlay off"); break;
         default: break;
         }
     }

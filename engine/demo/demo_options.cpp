@@ -27,7 +27,9 @@ const char* const kDemoHelp =
     "  --no-vsync             start with vsync off (V toggles it)\n"
     "  --validation           enable the Vulkan validation layer; any message fails the run\n"
     "                         (also enabled by MELDRT_VALIDATION=1)\n"
-    "  --test-resize          resize the window every few frames (for tests)\n";
+    "  --test-resize          resize the window every few frames (for tests)\n"
+    "  --test-switches        press every switch key and move the camera, one every few frames\n"
+    "                         (for tests; needs --frames 72 to get through all of them)\n";
 
 const char* toString(PassView view) {
     switch (view) {
@@ -113,6 +115,7 @@ DemoOptions parseDemoOptions(int argc, char** argv) {
         else if (a == "--no-vsync") o.vsync = false;
         else if (a == "--validation") o.validation = true;
         else if (a == "--test-resize") o.testResize = true;
+        else if (a == "--test-switches") o.testSwitches = true;
         else if (a == "--size") {
             std::string v = value(a);
             size_t x = v.find('x');

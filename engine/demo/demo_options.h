@@ -30,7 +30,8 @@ struct DemoOptions {
     bool overlay = true;
     bool vsync = true;
     bool validation = false;
-    bool testResize = false; // resize the window every few frames (tests)
+    bool testResize = false;   // resize the window every few frames (tests)
+    bool testSwitches = false; // press the demo's keys and move the camera every few frames (tests)
 };
 
 extern const char* const kDemoHelp;

@@ -96,6 +96,17 @@ expect 0 "pass source" "$meldrt" demo "$scene" --pipeline hybrid-a --pass source
 expect 0 "wrote .*resize.png \(256x144" "$meldrt" demo "$scene" --test-resize --frames 24 --no-vsync --size $size \
   --screenshot "$tmp/resize.png"
 if grep -q "validation" <<<"$last_output"; then fail "resize run printed validation messages"; fi
+for extent in 320x176 128x72 64x48; do
+  grep -q "swapchain $extent" <<<"$last_output" || fail "resize run never presented at $extent"
+done
+
+# --- every switch key (pipeline, pass, Hybrid-B refused, blend, instances, bricks, vsync, both
+# backends, animation, overlay) and camera moves, overlay on: clean exit, no validation message ---
+expect 0 "backend: compute" "$meldrt" demo "$scene" --test-switches --frames 75 --size $size
+for status in "pass view: source" "pipeline (hybrid-b: not implemented yet|: hybrid-b)" "blend radius 0.225" \
+              "instance added" "instance removed" "backend: rt" "pipeline: sdf-only" "vsync off" "camera orbit"; do
+  grep -qE "$status" <<<"$last_output" || fail "switch run: no '$status'"
+done
 
 # --- Ctrl-C: SIGINT ends the loop cleanly ---
 timeout 120 "$meldrt" demo "$scene" --size $size > "$tmp/sigint.log" 2>&1 &
