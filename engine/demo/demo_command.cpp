@@ -127,7 +127,7 @@ struct History {
         std::snprintf(overlay, sizeof overlay, "%.2f %s", last(), unit);
         // Oldest first: the ring buffer from `next` on when full.
         ImGui::PlotLines(label, values.data(), count, count < kSize ? 0 : next, overlay, 0.0f, std::max(1e-3f, max() * 1.1f),
-                         ImVec2(0, 36));
+                         ImVec2(0, 26));
     }
 };
 
@@ -474,15 +474,17 @@ private:
                          static_cast<unsigned long long>(presented_), frameMsSum_ / double(frameMsCount_));
     }
 
+    // Two small windows in the top corners: statistics left, switches right.
     void buildOverlay() {
-        ImGui::SetNextWindowPos(ImVec2(8, 8), ImGuiCond_FirstUseEver);
-        ImGui::SetNextWindowSizeConstraints(ImVec2(300, 0), ImVec2(420, 10000));
-        ImGui::Begin("MeldRT demo", nullptr, ImGuiWindowFlags_AlwaysAutoResize);
+        const ImGuiWindowFlags flags = ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoFocusOnAppearing;
+        ImGui::SetNextWindowPos(ImVec2(6, 6), ImGuiCond_FirstUseEver);
+        ImGui::SetNextWindowBgAlpha(0.75f);
+        ImGui::Begin("MeldRT", nullptr, flags);
         const DeviceReport& r = session_.ctx->report();
         ImGui::Text("%s (%s)", r.deviceName.c_str(), r.deviceType.c_str());
-        ImGui::Text("backend %s, %ux%u, present %s", toString(r.backend), session_.presenter->extent().width,
+        ImGui::Text("backend %s, %ux%u, %s", toString(r.backend), session_.presenter->extent().width,
                     session_.presenter->extent().height, session_.presenter->presentModeName());
-        ImGui::Text("t = %.2f s %s, %zu instances", timeS_, paused_ ? "(paused)" : "", scene_.instances.size());
+        ImGui::Text("t = %.2f s%s, %zu instances", timeS_, paused_ ? " (paused)" : "", scene_.instances.size());
         if (!status_.empty()) ImGui::TextColored(ImVec4(1.0f, 0.8f, 0.3f, 1.0f), "%s", status_.c_str());
 
         if (ImGui::CollapsingHeader("Timings", ImGuiTreeNodeFlags_DefaultOpen)) {
@@ -510,7 +512,12 @@ private:
                                 double(m.peakBytes[c]) / 1048576.0);
             ImGui::TextDisabled("(includes the demo's staging buffers under 'other')");
         }
-        if (ImGui::CollapsingHeader("Switches", ImGuiTreeNodeFlags_DefaultOpen)) buildSwitches();
+        ImGui::End();
+
+        ImGui::SetNextWindowPos(ImVec2(ImGui::GetIO().DisplaySize.x - 6, 6), ImGuiCond_Always, ImVec2(1.0f, 0.0f));
+        ImGui::SetNextWindowBgAlpha(0.75f);
+        ImGui::Begin("Switches", nullptr, flags);
+        buildSwitches();
         if (ImGui::CollapsingHeader("Keys")) {
             ImGui::TextUnformatted(
                 "mouse drag  orbit      wheel  zoom\n"
@@ -524,6 +531,7 @@ private:
     }
 
     void buildSwitches() {
+        ImGui::PushItemWidth(150);
         if (ImGui::BeginCombo("pipeline", toString(pipeline_))) {
             for (PipelineKind p : kPipelines) {
                 bool ok = isImplemented(p);
@@ -573,7 +581,7 @@ private:
         if (ImGui::Button("scene/default thresholds")) scene_.composition = savedComposition_;
 
         int brick = brickUpdate_ == BrickUpdate::Full ? 1 : 0;
-        ImGui::Text("bricks");
+        ImGui::Text("bricks (hybrid-b)");
         ImGui::SameLine();
         ImGui::RadioButton("incremental", &brick, 0);
         ImGui::SameLine();
@@ -603,6 +611,7 @@ private:
             ImGui::RadioButton(std::to_string(s).c_str(), &scale, s);
         }
         renderScale_ = uint32_t(scale);
+        ImGui::PopItemWidth();
     }
 
     const DemoOptions opt_;

@@ -306,7 +306,7 @@ bool Presenter::present(const std::vector<uint8_t>& rgba, ImDrawData* overlay, b
     if (rgba.size() != bytes) throw Error("Presenter::present: frame size does not match the swapchain");
     if (keepCopy && !canReadBack_) throw Error("the window surface does not allow reading the presented image back");
     if (!staging_ || staging_.size() < bytes)
-        staging_ = Buffer(ctx_, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryCategory::Images, BufferMemory::HostVisible);
+        staging_ = Buffer(ctx_, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryCategory::Other, BufferMemory::HostVisible);
     auto* dst = static_cast<uint8_t*>(staging_.mapped());
     if (isBgra(format_.format)) {
         for (size_t i = 0; i < rgba.size(); i += 4) {
@@ -316,7 +316,7 @@ bool Presenter::present(const std::vector<uint8_t>& rgba, ImDrawData* overlay, b
         std::memcpy(dst, rgba.data(), rgba.size());
     }
     if (keepCopy && (!readback_ || readback_.size() < bytes))
-        readback_ = Buffer(ctx_, bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryCategory::Images, BufferMemory::HostVisible);
+        readback_ = Buffer(ctx_, bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryCategory::Other, BufferMemory::HostVisible);
 
     VkImage image = images_[imageIndex_];
     VK_CHECK(vkResetFences(device_, 1, &frameDone_));
