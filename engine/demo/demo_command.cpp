@@ -303,6 +303,10 @@ private:
                 glfwSetWindowSize(window_, int(resizes[nextResize].first), int(resizes[nextResize].second));
                 ++nextResize;
             }
+            if (opt_.testResize && presented_ == 18) {
+                session_.presenter->simulateSurfaceLost();
+                std::fprintf(stderr, "meldrt: demo: surface recreated\n");
+            }
             if (!script.empty() && presented_ % 3 == 0 && nextStep < script.size()) script[nextStep++]();
             if (opt_.frames && presented_ >= opt_.frames) break;
         }

@@ -27,9 +27,10 @@ const char* const kDemoHelp =
     "  --no-vsync             start with vsync off (V toggles it)\n"
     "  --validation           enable the Vulkan validation layer; any message fails the run\n"
     "                         (also enabled by MELDRT_VALIDATION=1)\n"
-    "  --test-resize          resize the window every few frames (for tests)\n"
+    "  --test-resize          resize the window every few frames and recreate the surface once\n"
+    "                         (for tests)\n"
     "  --test-switches        press every switch key and move the camera, one every few frames\n"
-    "                         (for tests; needs --frames 72 to get through all of them)\n";
+    "                         (for tests; needs --frames 75 to get through all of them)\n";
 
 const char* toString(PassView view) {
     switch (view) {

@@ -44,6 +44,10 @@ public:
     const std::vector<uint8_t>& lastPresentedRgb() const { return lastRgb_; }
     VkExtent2D lastPresentedExtent() const { return lastExtent_; }
 
+    // Tests: take the path of VK_ERROR_SURFACE_LOST_KHR (new surface, new swapchain) between
+    // frames, since no window system loses a surface on request.
+    void simulateSurfaceLost() { handleSurfaceLost(); }
+
     bool vsync() const { return vsync_; }
     void setVsync(bool on);
     const char* presentModeName() const;

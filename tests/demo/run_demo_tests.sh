@@ -92,10 +92,12 @@ fi
 expect 0 "pass source" "$meldrt" demo "$scene" --pipeline hybrid-a --pass source --frames 2 --screenshot "$tmp/source.png" \
   --no-overlay --size $size
 
-# --- resized while rendering, overlay on, vsync off: clean exit, final image at the final size ---
+# --- resized while rendering (and the surface-lost path once), overlay on, vsync off: clean exit,
+# final image at the final size ---
 expect 0 "wrote .*resize.png \(256x144" "$meldrt" demo "$scene" --test-resize --frames 24 --no-vsync --size $size \
   --screenshot "$tmp/resize.png"
 if grep -q "validation" <<<"$last_output"; then fail "resize run printed validation messages"; fi
+grep -q "surface recreated" <<<"$last_output" || fail "resize run did not recreate the surface"
 for extent in 320x176 128x72 64x48; do
   grep -q "swapchain $extent" <<<"$last_output" || fail "resize run never presented at $extent"
 done
