@@ -57,6 +57,17 @@ void imageBarrier(VkCommandBuffer cmd, VkImage image, VkImageLayout from, VkImag
 Presenter::Presenter(Context& ctx, GLFWwindow* window, bool vsync)
     : ctx_(ctx), window_(window), vsync_(vsync), device_(ctx.device()) {
     if (!ctx.surface()) throw Error("Presenter: the context was created without a surface");
+    // A failure half-way must not leave objects for the Context to destroy the device under.
+    try {
+        init();
+    } catch (...) {
+        release();
+        throw;
+    }
+}
+
+void Presenter::init() {
+    Context& ctx = ctx_;
     format_ = chooseFormat(ctx.physicalDevice(), ctx.surface());
 
     // Drawn on top of the uploaded frame: load it, keep it, leave the layout to explicit barriers.
@@ -132,9 +143,12 @@ Presenter::Presenter(Context& ctx, GLFWwindow* window, bool vsync)
     throwIfImguiFailed("ImGui_ImplVulkan_CreateFontsTexture");
 }
 
-Presenter::~Presenter() {
+Presenter::~Presenter() { release(); }
+
+void Presenter::release() {
     vkDeviceWaitIdle(device_);
     if (imguiInitialised_) ImGui_ImplVulkan_Shutdown();
+    imguiInitialised_ = false;
     if (imguiPool_) vkDestroyDescriptorPool(device_, imguiPool_, nullptr);
     destroySwapchainResources();
     if (swapchain_) vkDestroySwapchainKHR(device_, swapchain_, nullptr);
@@ -142,6 +156,10 @@ Presenter::~Presenter() {
     if (imageAvailable_) vkDestroySemaphore(device_, imageAvailable_, nullptr);
     if (frameDone_) vkDestroyFence(device_, frameDone_, nullptr);
     if (pool_) vkDestroyCommandPool(device_, pool_, nullptr);
+    imguiPool_ = VK_NULL_HANDLE, swapchain_ = VK_NULL_HANDLE, renderPass_ = VK_NULL_HANDLE;
+    imageAvailable_ = VK_NULL_HANDLE, frameDone_ = VK_NULL_HANDLE, pool_ = VK_NULL_HANDLE;
+    staging_.reset();
+    readback_.reset();
 }
 
 void Presenter::destroySwapchainResources() {

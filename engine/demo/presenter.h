@@ -53,6 +53,8 @@ public:
     const char* presentModeName() const;
 
 private:
+    void init();
+    void release();
     void createSwapchain();
     void destroySwapchainResources();
     void recreate();
