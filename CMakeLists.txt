@@ -62,6 +62,8 @@ if(NOT MELDRT_CPU_ONLY)
   file(GLOB MELDRT_CLI_SOURCES CONFIGURE_DEPENDS engine/cli/*.cpp bench/*.cpp engine/demo/*.cpp)
   add_executable(meldrt ${MELDRT_CLI_SOURCES})
   target_link_libraries(meldrt PRIVATE meldrt_gpu)
+  # bench: the default --model is the source tree's Suzanne, so a fresh clone finds it.
+  set_source_files_properties(bench/bench_options.cpp PROPERTIES COMPILE_DEFINITIONS "MELDRT_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\"")
   set_target_properties(meldrt PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}")
 endif()
 

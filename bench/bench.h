@@ -1,0 +1,103 @@
+// `meldrt bench`: the thesis's evaluation sweep (sections 3.5, 4.4, 4.5) over the grid scene,
+// every method side by side in one run, written as a report folder (CSV, JSON, Markdown, plots).
+#pragma once
+
+#include "frame/frame_setup.h"
+#include "gpu/memory.h"
+
+#include <array>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace meldrt::bench {
+
+enum class Method { Triangle, SdfOnly, HybridA, HybridBFull, HybridBIncremental };
+enum class Variant { Animated, Static };
+
+struct MethodInfo {
+    Method method;
+    const char* id;    // CSV / command-line name
+    const char* label; // tables and plots
+    PipelineKind pipeline;
+    BrickUpdate brickUpdate;
+};
+
+const std::vector<MethodInfo>& allMethods();
+const MethodInfo& info(Method m);
+const char* toString(Variant v);
+
+struct BenchOptions {
+    std::vector<uint32_t> counts{2, 4, 8, 16, 32, 64};
+    uint32_t frames = 20;
+    uint32_t warmup = 3;
+    uint32_t width = 256, height = 144;
+    std::vector<Method> methods; // all when parsed without --methods
+    std::vector<Variant> variants{Variant::Animated, Variant::Static};
+    std::string backend = "auto"; // auto | rt | compute | all
+    std::filesystem::path out = "bench/results/latest";
+    std::filesystem::path model;  // default: the source tree's scenes/assets/suzanne.glb
+    float timeStepS = 1.0f / 60.0f; // animated frames advance by this much
+    bool quick = false, thesis = false, validation = false, help = false;
+    std::string preset = "default"; // default | quick | thesis
+    std::string commandLine;        // as typed, for the report
+};
+
+extern const char* kBenchHelp;
+
+// Throws UsageError on bad values.
+BenchOptions parseBenchOptions(int argc, char** argv);
+
+struct Summary {
+    double avg = 0.0, min = 0.0, max = 0.0;
+};
+
+// Colour statistics of one method's image against a reference inside a mask.
+struct Quality {
+    uint64_t pixels = 0;     // pixels in the mask
+    double mae = 0.0;        // mean |a - b| over R, G, B (linear, clamped to [0, 1])
+    double psnrDb = 0.0;     // 10 log10(1 / MSE); +inf when identical
+    double differing = 0.0;  // fraction of mask pixels with any channel differing by > 1/255
+};
+
+struct RunResult {
+    std::string backend;
+    Variant variant = Variant::Animated;
+    uint32_t count = 0;
+    Method method = Method::Triangle;
+    bool missing = false;
+    std::string missingReason;
+    uint32_t frames = 0;
+    double setupSeconds = 0.0;  // Renderer construction (pipelines, static buffers, BLASes)
+    double warmupSeconds = 0.0; // all warm-up frames (shader compilation, grid builds)
+    bool gpuTimestamps = false;
+    Summary frameMs; // GPU passes + CPU BVH builds (see docs/bench.md)
+    Summary wallMs;  // FrameStats::frameCpuMs
+    double fps = 0.0; // 1000 / frameMs.avg
+    double tlasGpuMs = 0, brickUpdateGpuMs = 0, traceGpuMs = 0, instanceBvhCpuMs = 0, proximityCpuMs = 0; // averages
+    double bricksUpdatedAvg = 0.0;
+    uint32_t bricksTotal = 0;
+    std::array<uint64_t, std::size_t(MemoryCategory::Count)> memBytes{};
+    bool hasQuality = false;
+    Quality outside, inside; // vs triangle-only outside blend regions, vs SDF-only 256^3 inside
+};
+
+struct DeviceLine {
+    std::string backend, deviceName, deviceType, driverName, driverInfo;
+};
+
+struct BenchReport {
+    BenchOptions options;
+    std::vector<DeviceLine> devices;
+    std::vector<RunResult> results;
+    std::vector<std::string> notes;
+    std::string loadAverageStart, loadAverageEnd; // /proc/loadavg where readable: others' load skews lavapipe timings
+    double totalSeconds = 0.0;
+    std::string startedUtc;
+};
+
+// Writes results.csv, results.json, REPORT.md and the plots into `dir` (which exists).
+void writeReportFiles(const BenchReport& report, const std::filesystem::path& dir);
+
+} // namespace meldrt::bench
