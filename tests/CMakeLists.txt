@@ -29,4 +29,9 @@ if(NOT MELDRT_CPU_ONLY)
   add_test(NAME "cli: bad input and outputs" COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/run_cli_tests.sh"
     "$<TARGET_FILE:meldrt>" "${PROJECT_SOURCE_DIR}" "${CMAKE_CURRENT_BINARY_DIR}/cli-tmp")
   set_tests_properties("cli: bad input and outputs" PROPERTIES TIMEOUT 600 ENVIRONMENT "MELDRT_VALIDATION=1;${MELDRT_TEST_CACHE}")
+
+  # meldrt bench --quick: checks the report's structure (never its timings) and bad options.
+  add_test(NAME "bench: quick report" COMMAND python3 "${CMAKE_CURRENT_SOURCE_DIR}/bench/check_bench_report.py"
+    "$<TARGET_FILE:meldrt>" "${CMAKE_CURRENT_BINARY_DIR}/bench-tmp")
+  set_tests_properties("bench: quick report" PROPERTIES TIMEOUT 300 ENVIRONMENT "MELDRT_VALIDATION=1;${MELDRT_TEST_CACHE}")
 endif()

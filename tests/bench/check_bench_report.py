@@ -1,0 +1,116 @@
+#!/usr/bin/env python3
+"""Smoke test of `meldrt bench`: runs --quick and checks the report's structure (files, CSV
+rows for every backend x variant x count x method including missing ones, JSON, REPORT.md
+sections, the device line) and that bad options exit with 2. Never looks at timings."""
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+meldrt, work = sys.argv[1], sys.argv[2]
+shutil.rmtree(work, ignore_errors=True)
+os.makedirs(work)
+out = os.path.join(work, "report")
+failures = []
+
+
+def check(cond, msg):
+    if not cond:
+        failures.append(msg)
+        print("FAIL:", msg, file=sys.stderr)
+
+
+def run(*args):
+    return subprocess.run([meldrt, "bench", *args], capture_output=True, text=True)
+
+
+METHODS = ["triangle", "sdf-only", "hybrid-a", "hybrid-b-full", "hybrid-b-incremental"]
+ALWAYS_MEASURED = {"triangle", "sdf-only", "hybrid-a"}
+
+
+def check_report(folder, counts, variants):
+    for f in ["results.csv", "results.json", "REPORT.md"]:
+        check(os.path.isfile(os.path.join(folder, f)), f + " missing")
+    if failures:
+        return
+    with open(os.path.join(folder, "results.json")) as f:
+        j = json.load(f)
+    backends = [d["backend"] for d in j["devices"]]
+    check(len(backends) >= 1, "no device in results.json")
+    with open(os.path.join(folder, "results.csv")) as f:
+        rows = list(csv.DictReader(f))
+    with open(os.path.join(folder, "results.csv")) as f:
+        header = f.readline().strip().split(",")
+    for col in ["backend", "variant", "instances", "method", "status", "frame_ms_avg", "frame_ms_min", "frame_ms_max",
+                "fps", "wall_ms_avg", "trace_gpu_ms", "brick_update_gpu_ms", "bricks_updated_avg",
+                "mem_sdf_initial_kb", "mem_brick_data_kb", "outside_mae", "inside_psnr_db", "thesis_avg_ms"]:
+        check(col in header, "CSV column %s missing" % col)
+    keys = {(r["backend"], r["variant"], int(r["instances"]), r["method"]): r for r in rows}
+    check(len(keys) == len(rows), "duplicate CSV rows")
+    check(len(rows) == len(j["results"]), "CSV and JSON disagree on the row count")
+    for b in backends:
+        for v in variants:
+            for c in counts:
+                for m in METHODS:
+                    r = keys.get((b, v, c, m))
+                    check(r is not None, "no CSV row for %s %s %d %s" % (b, v, c, m))
+                    if r is None:
+                        continue
+                    check(r["status"] in ("measured", "missing"), "bad status " + r["status"])
+                    if m in ALWAYS_MEASURED:
+                        check(r["status"] == "measured", "%s not measured" % m)
+                    if r["status"] == "missing":
+                        # Never faked, never zero: every measured cell says "missing".
+                        for col in ["frame_ms_avg", "fps", "mem_sdf_initial_kb", "outside_mae"]:
+                            check(r[col] == "missing", "missing row %s %s has %s=%s" % (m, c, col, r[col]))
+                    else:
+                        check(float(r["frame_ms_avg"]) > 0, "non-positive frame time for " + m)
+                        check(float(r["frame_ms_min"]) <= float(r["frame_ms_avg"]) <= float(r["frame_ms_max"]),
+                              "min <= avg <= max violated for " + m)
+            for c in counts:
+                check(os.path.isfile(os.path.join(folder, "masks", "blend_%s_%s_%d.png" % (b, v, c))),
+                      "mask PNG missing for %s %s %d" % (b, v, c))
+    with open(os.path.join(folder, "REPORT.md")) as f:
+        md = f.read()
+    for s in ["## Targets", "## Frame Times", "### Per-pass breakdown", "## Memory Consumption", "## Quality",
+              "| Instance Count | Method | Avg. ms | Min ms | Max ms | FPS", "Device (backend ", "## Plots",
+              "appendix 8.1"]:
+        check(s in md, "REPORT.md lacks '%s'" % s)
+    check(("PASS" in md) or ("MISS" in md) or ("not measurable" in md), "REPORT.md has no target verdicts")
+    if any(r["status"] == "missing" for r in rows):
+        check("missing" in md, "REPORT.md does not show missing methods")
+    leftovers = [n for n in os.listdir(os.path.dirname(folder)) if ".tmp-" in n or ".old-" in n]
+    check(not leftovers, "temporary folders left behind: %s" % leftovers)
+
+
+p = run("--quick", "--out", out)
+check(p.returncode == 0, "bench --quick exited %d:\n%s" % (p.returncode, p.stderr))
+check("[bench]" in p.stderr, "no progress on stderr")
+if p.returncode == 0:
+    check_report(out, [2, 4], ["animated", "static"])
+
+# A second run replaces the folder as a whole (no stale files from the first).
+if p.returncode == 0:
+    open(os.path.join(out, "stale.txt"), "w").close()
+    p = run("--quick", "--counts", "2", "--animated-only", "--methods", "triangle,hybrid-b-full", "--out", out)
+    check(p.returncode == 0, "second run exited %d:\n%s" % (p.returncode, p.stderr))
+    check(not os.path.exists(os.path.join(out, "stale.txt")), "report folder not replaced")
+
+for args in [["--frames", "0"], ["--counts", "2,x"], ["--counts", ""], ["--size", "64"], ["--size", "0x10"],
+             ["--backend", "vulkan"], ["--methods", "hybrid-c"], ["--no-such-option"], ["--quick", "--thesis"],
+             ["--frames"], ["--static-only", "--animated-only"]]:
+    p = run(*args, "--out", os.path.join(work, "bad"))
+    check(p.returncode == 2, "bench %s exited %d, expected 2" % (" ".join(args), p.returncode))
+    check("error" in p.stderr, "bench %s printed no error" % " ".join(args))
+p = run("--quick", "--model", os.path.join(work, "no-such.glb"), "--out", os.path.join(work, "bad"))
+check(p.returncode == 2, "missing model exited %d, expected 2" % p.returncode)
+check(not os.path.exists(os.path.join(work, "bad")), "a failed run left a report folder")
+p = run("--help")
+check(p.returncode == 0 and "--quick" in p.stdout, "bench --help")
+
+if failures:
+    print("%d failure(s)" % len(failures), file=sys.stderr)
+    sys.exit(1)
+print("bench report OK")
