@@ -30,9 +30,10 @@ const char* toString(Variant v);
 
 struct BenchOptions {
     std::vector<uint32_t> counts{2, 4, 8, 16, 32, 64};
-    uint32_t frames = 20;
-    uint32_t warmup = 3;
-    uint32_t width = 256, height = 144;
+    // Defaults sized for a full sweep in a few minutes on a 2-core machine with lavapipe.
+    uint32_t frames = 16;
+    uint32_t warmup = 2;
+    uint32_t width = 192, height = 108;
     std::vector<Method> methods; // all when parsed without --methods
     std::vector<Variant> variants{Variant::Animated, Variant::Static};
     std::string backend = "auto"; // auto | rt | compute | all

@@ -402,24 +402,35 @@ PlotSet writePlots(const BenchReport& rep, const std::filesystem::path& dir) {
             }
             f << "\n";
         }
-        std::string s = "plot ";
-        bool first = true;
-        for (size_t i = 0; i < allMethods().size(); ++i) {
-            if (!present(d.backend, mv, allMethods()[i].method)) continue;
-            s += std::string(first ? "" : ", ") + "'" + mdat + "' using 1:" + std::to_string(2 + i) +
-                 " with linespoints lw 2 title '" + allMethods()[i].label + "'";
-            first = false;
-        }
-        const char* tl[] = {"thesis SDF-only", "thesis Hybrid-A", "thesis Hybrid-B"};
-        for (int k = 0; k < 3; ++k) {
-            s += std::string(first ? "" : ", ") + "'" + mdat + "' using 1:" +
-                 std::to_string(2 + int(allMethods().size()) + k) + " with linespoints dt 2 title '" + tl[k] + "'";
-            first = false;
-        }
+        auto isHybrid = [](Method m) { return m != Method::Triangle && m != Method::SdfOnly; };
+        // Figure 19: every method (log axis); Figure 20: the hybrids alone (linear), as the thesis
+        // separates them because SDF-only dwarfs them.
+        auto memoryPlot = [&](bool hybridsOnly) {
+            std::string s = "plot ";
+            bool first = true;
+            for (size_t i = 0; i < allMethods().size(); ++i) {
+                if (!present(d.backend, mv, allMethods()[i].method)) continue;
+                if (hybridsOnly && !isHybrid(allMethods()[i].method)) continue;
+                s += std::string(first ? "" : ", ") + "'" + mdat + "' using 1:" + std::to_string(2 + i) +
+                     " with linespoints lw 2 title '" + allMethods()[i].label + "'";
+                first = false;
+            }
+            const char* tl[] = {"thesis SDF-only", "thesis Hybrid-A", "thesis Hybrid-B"};
+            for (int k = hybridsOnly ? 1 : 0; k < 3; ++k) {
+                s += std::string(first ? "" : ", ") + "'" + mdat + "' using 1:" +
+                     std::to_string(2 + int(allMethods().size()) + k) + " with linespoints dt 2 title '" + tl[k] + "'";
+                first = false;
+            }
+            return s;
+        };
         script << "set output 'plots/fig19_memory_total_" << d.backend << ".png'\nset logscale y 10\n"
                << "set ylabel 'KB (thesis categories)'\nset title 'Total memory (" << d.backend << missingNote << ")'\n"
-               << s << "\nunset logscale y\n";
+               << memoryPlot(false) << "\nunset logscale y\n";
         ps.files.push_back("plots/fig19_memory_total_" + d.backend + ".png");
+        script << "set output 'plots/fig20_memory_total_hybrids_" << d.backend << ".png'\n"
+               << "set ylabel 'KB (thesis categories)'\nset title 'Total memory, hybrid pipelines (" << d.backend
+               << missingNote << ")'\n" << memoryPlot(true) << "\n";
+        ps.files.push_back("plots/fig20_memory_total_hybrids_" + d.backend + ".png");
 
         uint32_t top = o.counts.back();
         std::string bdat = "plots/memory_breakdown_" + d.backend + ".dat";
@@ -451,9 +462,22 @@ PlotSet writePlots(const BenchReport& rep, const std::filesystem::path& dir) {
             for (size_t i = 0; i < cols.size(); ++i)
                 script << (i ? ", " : "") << "'" << bdat << "' using " << (2 + i) << (i == 0 ? ":xtic(1)" : "")
                        << " title columnheader";
-            script << "\nunset logscale y\nset yrange [*:*]\nunset style\nset xtics norotate\nset xlabel 'instances'\n"
-                   << "set logscale x 2\n";
+            script << "\n";
             ps.files.push_back("plots/fig21_memory_breakdown_" + d.backend + ".png");
+            // Figure 22: the hybrids' breakdown alone.
+            std::string p22;
+            for (size_t i = 0; i < cols.size(); ++i)
+                if (isHybrid(cols[i]->method))
+                    p22 += std::string(p22.empty() ? "" : ", ") + "'" + bdat + "' using " + std::to_string(2 + i) +
+                           (p22.empty() ? ":xtic(1)" : "") + " title columnheader";
+            if (!p22.empty()) {
+                script << "set output 'plots/fig22_memory_breakdown_hybrids_" << d.backend << ".png'\n"
+                       << "set title 'Memory by category at " << top << " instances, hybrid pipelines (" << d.backend
+                       << missingNote << ")'\nplot " << p22 << "\n";
+                ps.files.push_back("plots/fig22_memory_breakdown_hybrids_" + d.backend + ".png");
+            }
+            script << "unset logscale y\nset yrange [*:*]\nunset style\nset xtics norotate\nset xlabel 'instances'\n"
+                   << "set logscale x 2\n";
         }
     }
     {
