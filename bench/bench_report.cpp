@@ -314,7 +314,8 @@ PlotSet writePlots(const BenchReport& rep, const std::filesystem::path& dir) {
     }
     std::string missingNote;
     for (const std::string& l : missingLabels) missingNote += (missingNote.empty() ? "" : ", ") + l;
-    if (!missingNote.empty()) missingNote = " - missing (not implemented): " + missingNote;
+    // On a second title line: gnuplot expands \n in double-quoted strings.
+    if (!missingNote.empty()) missingNote = "\\nmissing (not implemented): " + missingNote;
 
     auto present = [&](const std::string& backend, Variant v, Method m) {
         for (uint32_t c : o.counts) {
@@ -367,9 +368,9 @@ PlotSet writePlots(const BenchReport& rep, const std::filesystem::path& dir) {
             std::string p16 = plotLines(0, false), p17 = plotLines(1, false), p18 = plotLines(2, true);
             if (!p16.empty()) {
                 script << "set output 'plots/fig16_frame_time_" << stem << ".png'\nset ylabel 'frame time (ms)'\n"
-                       << "set title 'Frame time vs instances (" << title << ")'\n" << p16 << "\n";
+                       << "set title \"Frame time vs instances (" << title << ")\"\n" << p16 << "\n";
                 script << "set output 'plots/fig17_fps_" << stem << ".png'\nset ylabel 'FPS'\n"
-                       << "set title 'FPS vs instances (" << title << ")'\n" << p17 << "\n";
+                       << "set title \"FPS vs instances (" << title << ")\"\n" << p17 << "\n";
                 ps.files.push_back("plots/fig16_frame_time_" + stem + ".png");
                 ps.files.push_back("plots/fig17_fps_" + stem + ".png");
             }
@@ -379,7 +380,7 @@ PlotSet writePlots(const BenchReport& rep, const std::filesystem::path& dir) {
                                       std::to_string(3 + 3 * int(allMethods().size())) +
                                       " with linespoints dt 2 lw 2 title 'thesis Hybrid-B'";
             script << "set output 'plots/fig18_improvement_" << stem << ".png'\nset ylabel '% frame time below SDF-only'\n"
-                   << "set title 'Improvement over SDF-only (" << title << ")'\n"
+                   << "set title \"Improvement over SDF-only (" << title << ")\"\n"
                    << (p18.empty() ? "plot " + thesisLines : p18 + ", " + thesisLines) << "\n";
             ps.files.push_back("plots/fig18_improvement_" + stem + ".png");
         }
@@ -424,12 +425,12 @@ PlotSet writePlots(const BenchReport& rep, const std::filesystem::path& dir) {
             return s;
         };
         script << "set output 'plots/fig19_memory_total_" << d.backend << ".png'\nset logscale y 10\n"
-               << "set ylabel 'KB (thesis categories)'\nset title 'Total memory (" << d.backend << missingNote << ")'\n"
+               << "set ylabel 'KB (thesis categories)'\nset title \"Total memory (" << d.backend << missingNote << ")\"\n"
                << memoryPlot(false) << "\nunset logscale y\n";
         ps.files.push_back("plots/fig19_memory_total_" + d.backend + ".png");
         script << "set output 'plots/fig20_memory_total_hybrids_" << d.backend << ".png'\n"
-               << "set ylabel 'KB (thesis categories)'\nset title 'Total memory, hybrid pipelines (" << d.backend
-               << missingNote << ")'\n" << memoryPlot(true) << "\n";
+               << "set ylabel 'KB (thesis categories)'\nset title \"Total memory, hybrid pipelines (" << d.backend
+               << missingNote << ")\"\n" << memoryPlot(true) << "\n";
         ps.files.push_back("plots/fig20_memory_total_hybrids_" + d.backend + ".png");
 
         uint32_t top = o.counts.back();
@@ -458,7 +459,7 @@ PlotSet writePlots(const BenchReport& rep, const std::filesystem::path& dir) {
             script << "set output 'plots/fig21_memory_breakdown_" << d.backend << ".png'\nunset logscale x\n"
                    << "set logscale y 10\nset yrange [0.1:*]\nset style data histograms\nset style histogram clustered\n"
                    << "set style fill solid 0.8\nset xlabel 'category'\nset ylabel 'KB'\nset xtics rotate by -20\n"
-                   << "set title 'Memory by category at " << top << " instances (" << d.backend << missingNote << ")'\nplot ";
+                   << "set title \"Memory by category at " << top << " instances (" << d.backend << missingNote << ")\"\nplot ";
             for (size_t i = 0; i < cols.size(); ++i)
                 script << (i ? ", " : "") << "'" << bdat << "' using " << (2 + i) << (i == 0 ? ":xtic(1)" : "")
                        << " title columnheader";
@@ -472,8 +473,8 @@ PlotSet writePlots(const BenchReport& rep, const std::filesystem::path& dir) {
                            (p22.empty() ? ":xtic(1)" : "") + " title columnheader";
             if (!p22.empty()) {
                 script << "set output 'plots/fig22_memory_breakdown_hybrids_" << d.backend << ".png'\n"
-                       << "set title 'Memory by category at " << top << " instances, hybrid pipelines (" << d.backend
-                       << missingNote << ")'\nplot " << p22 << "\n";
+                       << "set title \"Memory by category at " << top << " instances, hybrid pipelines (" << d.backend
+                       << missingNote << ")\"\nplot " << p22 << "\n";
                 ps.files.push_back("plots/fig22_memory_breakdown_hybrids_" + d.backend + ".png");
             }
             script << "unset logscale y\nset yrange [*:*]\nunset style\nset xtics norotate\nset xlabel 'instances'\n"
