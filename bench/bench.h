@@ -52,6 +52,7 @@ BenchOptions parseBenchOptions(int argc, char** argv);
 
 struct Summary {
     double avg = 0.0, min = 0.0, max = 0.0;
+    double median = 0.0; // robust against the stalls a shared CPU (lavapipe) adds
 };
 
 // Colour statistics of one method's image against a reference inside a mask.

@@ -42,6 +42,10 @@ Summary summarise(const std::vector<double>& v) {
         s.max = std::max(s.max, x);
     }
     s.avg = sum / double(v.size());
+    std::vector<double> sorted = v;
+    std::sort(sorted.begin(), sorted.end());
+    size_t n = sorted.size();
+    s.median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
     return s;
 }
 

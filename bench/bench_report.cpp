@@ -99,7 +99,7 @@ std::string opt(const std::optional<double>& v, int prec = 3, const char* none =
 
 const char* kCsvHeader =
     "backend,variant,instances,method,status,width,height,warmup,frames,setup_s,warmup_s,gpu_timestamps,"
-    "frame_ms_avg,frame_ms_min,frame_ms_max,fps,wall_ms_avg,wall_ms_min,wall_ms_max,"
+    "frame_ms_avg,frame_ms_min,frame_ms_max,frame_ms_median,fps,wall_ms_avg,wall_ms_min,wall_ms_max,"
     "tlas_build_gpu_ms,brick_update_gpu_ms,trace_gpu_ms,instance_bvh_cpu_ms,proximity_cpu_ms,"
     "bricks_updated_avg,bricks_total,"
     "mem_sdf_initial_kb,mem_sdf_recalculated_kb,mem_accel_structures_kb,mem_proximity_bvh_kb,"
@@ -121,7 +121,7 @@ void writeCsv(const BenchReport& rep, const std::filesystem::path& file) {
         num(fmt(r.setupSeconds, 3));
         num(fmt(r.warmupSeconds, 3));
         num(r.gpuTimestamps ? "1" : "0");
-        for (double v : {r.frameMs.avg, r.frameMs.min, r.frameMs.max, r.fps, r.wallMs.avg, r.wallMs.min, r.wallMs.max,
+        for (double v : {r.frameMs.avg, r.frameMs.min, r.frameMs.max, r.frameMs.median, r.fps, r.wallMs.avg, r.wallMs.min, r.wallMs.max,
                          r.tlasGpuMs, r.brickUpdateGpuMs, r.traceGpuMs, r.instanceBvhCpuMs, r.proximityCpuMs})
             num(fmt(v, 4));
         num(fmt(r.bricksUpdatedAvg, 1));
@@ -182,7 +182,7 @@ void writeJson(const BenchReport& rep, const std::filesystem::path& file) {
         x["setup_s"] = r.setupSeconds;
         x["warmup_s"] = r.warmupSeconds;
         x["gpu_timestamps"] = r.gpuTimestamps;
-        x["frame_ms"] = {{"avg", r.frameMs.avg}, {"min", r.frameMs.min}, {"max", r.frameMs.max}};
+        x["frame_ms"] = {{"avg", r.frameMs.avg}, {"min", r.frameMs.min}, {"max", r.frameMs.max}, {"median", r.frameMs.median}};
         x["wall_ms"] = {{"avg", r.wallMs.avg}, {"min", r.wallMs.min}, {"max", r.wallMs.max}};
         x["fps"] = r.fps;
         x["passes_ms"] = {{"tlas_build_gpu", r.tlasGpuMs}, {"brick_update_gpu", r.brickUpdateGpuMs},
@@ -524,15 +524,17 @@ void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::file
           "Improvement = 1 - method / SDF-only.\n\n";
     for (const std::string& n : rep.notes) md << "Note: " << n << "\n\n";
 
-    md << "## Targets\n\n| backend | target | result |\n|---|---|---|\n";
+    md << "## Targets\n\nRatios of average frame times measured side by side in this run. On a shared CPU "
+          "(lavapipe) they scatter from run to run; the min/median columns below show how much.\n\n"
+          "| backend | target | result |\n|---|---|---|\n";
     for (const TargetLine& t : evaluateTargets(rep)) md << "| " << t.backend << " | " << t.text << " | " << t.verdict << " |\n";
     md << "\n";
 
     for (const DeviceLine& d : rep.devices) {
         for (Variant v : o.variants) {
             md << "## Frame Times (" << d.backend << ", " << toString(v) << ")\n\n";
-            md << "| Instance Count | Method | Avg. ms | Min ms | Max ms | FPS | Wall avg ms | / SDF-only | Thesis Avg. ms "
-                  "| Thesis FPS | Thesis / SDF-only |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+            md << "| Instance Count | Method | Avg. ms | Min ms | Max ms | FPS | Median ms | Wall avg ms | / SDF-only | "
+                  "Thesis Avg. ms | Thesis FPS | Thesis / SDF-only |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
             for (uint32_t c : o.counts)
                 for (Method m : o.methods) {
                     const RunResult* r = res.find(d.backend, v, c, m);
@@ -542,10 +544,11 @@ void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::file
                     std::string th = (tf ? fmt(tf->avgMs, 2) : "n/a") + " | " + (tf ? fmt(tf->fps, 2) : "n/a") + " | " +
                                      opt(thesisRatio(c, m));
                     md << "| " << c << " | " << info(m).label << " | ";
-                    if (r->missing) md << "missing | missing | missing | missing | missing | missing | ";
+                    if (r->missing) md << "missing | missing | missing | missing | missing | missing | missing | ";
                     else
                         md << fmt(r->frameMs.avg) << " | " << fmt(r->frameMs.min) << " | " << fmt(r->frameMs.max) << " | "
-                           << fmt(r->fps, 1) << " | " << fmt(r->wallMs.avg) << " | " << opt(res.ratioVsSdf(*r)) << " | ";
+                           << fmt(r->fps, 1) << " | " << fmt(r->frameMs.median) << " | " << fmt(r->wallMs.avg) << " | "
+                           << opt(res.ratioVsSdf(*r)) << " | ";
                     md << th << " |\n";
                 }
             md << "\n### Per-pass breakdown (" << d.backend << ", " << toString(v) << "), average ms per frame\n\n";
