@@ -43,7 +43,7 @@ def check_report(folder, counts, variants):
         rows = list(csv.DictReader(f))
     with open(os.path.join(folder, "results.csv")) as f:
         header = f.readline().strip().split(",")
-    for col in ["backend", "variant", "instances", "method", "status", "frame_ms_avg", "frame_ms_min", "frame_ms_max", "frame_ms_median", "frame_ms_median",
+    for col in ["backend", "variant", "instances", "method", "status", "frame_ms_avg", "frame_ms_min", "frame_ms_max", "frame_ms_median",
                 "fps", "wall_ms_avg", "trace_gpu_ms", "brick_update_gpu_ms", "bricks_updated_avg",
                 "mem_sdf_initial_kb", "mem_brick_data_kb", "outside_mae", "inside_psnr_db", "thesis_avg_ms"]:
         check(col in header, "CSV column %s missing" % col)
