@@ -70,6 +70,8 @@ if(NOT MELDRT_CPU_ONLY)
   find_path(MELDRT_IMGUI_BACKENDS imgui_impl_vulkan.h PATHS ${MELDRT_IMGUI_INCLUDE_DIRS} PATH_SUFFIXES backends REQUIRED)
   target_include_directories(meldrt PRIVATE ${MELDRT_IMGUI_BACKENDS})
   target_link_libraries(meldrt PRIVATE PkgConfig::MELDRT_IMGUI glfw)
+  # bench: the default --model is the source tree's Suzanne, so a fresh clone finds it.
+  set_source_files_properties(bench/bench_options.cpp PROPERTIES COMPILE_DEFINITIONS "MELDRT_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\"")
   set_target_properties(meldrt PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}")
 endif()
 

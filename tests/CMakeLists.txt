@@ -31,4 +31,8 @@ if(NOT MELDRT_CPU_ONLY)
   set_tests_properties("cli: bad input and outputs" PROPERTIES TIMEOUT 600 ENVIRONMENT "MELDRT_VALIDATION=1;${MELDRT_TEST_CACHE}")
 
   add_subdirectory(demo)
+  # meldrt bench --quick: checks the report's structure (never its timings) and bad options.
+  add_test(NAME "bench: quick report" COMMAND python3 "${CMAKE_CURRENT_SOURCE_DIR}/bench/check_bench_report.py"
+    "$<TARGET_FILE:meldrt>" "${CMAKE_CURRENT_BINARY_DIR}/bench-tmp")
+  set_tests_properties("bench: quick report" PROPERTIES TIMEOUT 300 ENVIRONMENT "MELDRT_VALIDATION=1;${MELDRT_TEST_CACHE}")
 endif()
