@@ -57,22 +57,35 @@ struct PassImage {
     FrameDesc desc;
 };
 
-// The frames a pipeline/pass pair renders (--pass all: every stage, in Figure 14's order).
+// The frames a pipeline/pass pair renders (--pass all: every stage; for Hybrid-B the six
+// images of the thesis's Figure 14, in its order).
 std::vector<PassImage> passImages(const FrameDesc& base, PassKind pass) {
-    FrameDesc tri = base, sdf = base, fine = base;
+    FrameDesc tri = base, sdf = base, fine = base, coarse = base, bricks = base, hybridA = base;
     tri.pipeline = PipelineKind::Triangle;
     sdf.pipeline = PipelineKind::SdfOnly;
     sdf.fineGrids = base.pipeline == PipelineKind::SdfOnly;
     fine.pipeline = PipelineKind::SdfOnly;
+    coarse.pipeline = PipelineKind::SdfOnly;
+    coarse.fineGrids = false;
+    bricks.pipeline = PipelineKind::HybridB;
+    bricks.brickSdfOnly = true;
+    hybridA.pipeline = PipelineKind::HybridA;
     bool hybrid = base.pipeline == PipelineKind::HybridA;
+    bool hybridB = base.pipeline == PipelineKind::HybridB;
     if (base.pipeline == PipelineKind::Triangle && (pass == PassKind::Sdf || pass == PassKind::All))
         throw UsageError(std::string("--pass ") + toString(pass) + ": the triangle pipeline has no SDF pass");
     switch (pass) {
     case PassKind::Composite: return {{"composite", "composite", base}};
     case PassKind::Triangle: return {{"triangle", "triangle-only", tri}};
-    case PassKind::Sdf: return {{"sdf", hybrid ? "Hybrid-A SDF (coarse)" : "SDF-only", sdf}};
+    case PassKind::Sdf:
+        if (hybridB) return {{"sdf", "Hybrid-B SDF (bricks)", bricks}};
+        return {{"sdf", hybrid ? "Hybrid-A SDF (coarse)" : "SDF-only", sdf}};
     case PassKind::All: break;
     }
+    if (hybridB)
+        return {{"triangle", "triangle-only", tri},          {"sdf-a", "Hybrid-A SDF (coarse)", coarse},
+                {"sdf", "Hybrid-B SDF (bricks)", bricks},     {"sdf-only", "SDF-only 256^3", fine},
+                {"composite-a", "Hybrid-A composite", hybridA}, {"composite", "Hybrid-B composite", base}};
     if (!hybrid) return {{"triangle", "triangle-only", tri}, {"sdf", "SDF-only 256^3", sdf}};
     return {{"triangle", "triangle-only", tri}, {"sdf", "Hybrid-A SDF (coarse)", sdf},
             {"composite", "Hybrid-A composite", base}, {"sdf-only", "SDF-only 256^3", fine}};
@@ -137,8 +150,8 @@ int runRender(const RenderOptions& opt) {
             tiles.push_back({images[i].caption, &frames[i]});
         }
         AovImage mask;
-        if (desc.pipeline == PipelineKind::HybridA) {
-            mask = sourceMask(frames[2]);
+        if (desc.pipeline == PipelineKind::HybridA || desc.pipeline == PipelineKind::HybridB) {
+            mask = sourceMask(frames[desc.pipeline == PipelineKind::HybridA ? 2 : 5]);
             tiles.push_back({"composite source: blue tri, orange SDF", &mask});
         }
         writeContactSheet(opt.png.empty() ? withSuffix(opt.output, "sheet", ".png") : opt.png, tiles,

@@ -79,15 +79,16 @@ struct Renderer::Impl {
                     proceduralBlases[o] = buildProceduralBlas(ctx, proceduralObjectBox(scene, o));
         }
         uploadSdfData({});
-        // Hybrid-B bindings stay valid (one element each) until the pipeline is first used.
-        brickObjects = makeStorageBuffer(ctx, std::vector<gpu::GpuBrickObject>(1), MemoryCategory::BrickData);
-        bricks = makeStorageBuffer(ctx, std::vector<gpu::GpuBrick>(1), MemoryCategory::BrickData);
-        brickNodes = makeStorageBuffer(ctx, std::vector<gpu::BvhNode>(1), MemoryCategory::BrickData);
-        brickIndices = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::BrickData);
-        brickSlots = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::BrickData);
-        brickTexels = makeStorageBuffer(ctx, std::vector<glm::vec4>(1), MemoryCategory::SdfRecalculated);
-        brickActive = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::BrickData);
-        brickWork = makeStorageBuffer(ctx, std::vector<gpu::GpuBrickWork>(1), MemoryCategory::BrickData);
+        // Hybrid-B bindings stay valid (one placeholder element each, tagged "other") until
+        // the pipeline is first used.
+        brickObjects = makeStorageBuffer(ctx, std::vector<gpu::GpuBrickObject>(1), MemoryCategory::Other);
+        bricks = makeStorageBuffer(ctx, std::vector<gpu::GpuBrick>(1), MemoryCategory::Other);
+        brickNodes = makeStorageBuffer(ctx, std::vector<gpu::BvhNode>(1), MemoryCategory::Other);
+        brickIndices = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
+        brickSlots = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
+        brickTexels = makeStorageBuffer(ctx, std::vector<glm::vec4>(1), MemoryCategory::Other);
+        brickActive = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
+        brickWork = makeStorageBuffer(ctx, std::vector<gpu::GpuBrickWork>(1), MemoryCategory::Other);
         createPipelines();
         createTimestamps();
     }
@@ -97,6 +98,8 @@ struct Renderer::Impl {
         if (brickSet) return;
         brickSet = std::make_unique<BrickSetData>(buildBrickSet(scene, coarseObjects, coarseValues));
         brickScheduler = std::make_unique<BrickScheduler>(*brickSet);
+        brickSlots.reset(); // the placeholders give way to buffers tagged as brick data
+        brickWork.reset();
         brickObjects = makeStorageBuffer(ctx, brickSet->objects, MemoryCategory::BrickData);
         bricks = makeStorageBuffer(ctx, brickSet->bricks, MemoryCategory::BrickData);
         brickNodes = makeStorageBuffer(ctx, brickSet->nodes, rt ? MemoryCategory::BrickData : MemoryCategory::AccelStructures);

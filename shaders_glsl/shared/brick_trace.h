@@ -62,16 +62,14 @@ SHARED_INLINE void brickVoxelCorners(uint slot, IN(uvec3) cell, float invVoxel, 
               fetchBrickTexel(brickTexelIndex(slot, x + 1u, y + 1u, z + 1u)).w) * invVoxel;
 }
 
-// First surface point of a slot's trilinear field along the ray on [tMin, tMax] (world t).
-// The ray goes to brick-voxel space ([0, 9]^3 is the brick) without renormalising, so t stays
-// the world ray's t.
-SHARED_INLINE bool traceBrickSlot(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(GpuBrick) b, uint slot,
-                                  IN(Ray) worldRay, float tMin, float tMax, OUT(float) tHit) {
-    tHit = tMax;
+// The ray in brick-voxel space ([0, 9]^3 is the brick), not renormalised, so its t is the world
+// ray's t; and the segment of [tMin, tMax] inside the brick.
+SHARED_INLINE bool brickSegment(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(GpuBrick) b, IN(Ray) worldRay,
+                                float tMin, float tMax, OUT(vec3) o, OUT(vec3) d, OUT(float) tIn, OUT(float) tOut) {
     Ray objectRay = transformRay(inst.objectFromWorld, worldRay);
     float invVoxel = 1.0f / bo.voxelSize;
-    vec3 o = (objectRay.origin - b.lo) * invVoxel;
-    vec3 d = objectRay.direction * invVoxel;
+    o = (objectRay.origin - b.lo) * invVoxel;
+    d = objectRay.direction * invVoxel;
     vec3 invDir = bvhSafeInverse(d);
     vec3 ta = (vec3(0.0f) - o) * invDir;
     vec3 tb = (vec3(float(BRICK_VOXELS)) - o) * invDir;
@@ -80,9 +78,22 @@ SHARED_INLINE bool traceBrickSlot(IN(GpuInstance) inst, IN(GpuBrickObject) bo, I
     bvhParallelSlab(d.x, o.x, 0.0f, float(BRICK_VOXELS), tNear.x, tFar.x);
     bvhParallelSlab(d.y, o.y, 0.0f, float(BRICK_VOXELS), tNear.y, tFar.y);
     bvhParallelSlab(d.z, o.z, 0.0f, float(BRICK_VOXELS), tNear.z, tFar.z);
-    float tIn = max(max(tNear.x, tNear.y), max(tNear.z, tMin));
-    float tOut = min(min(tFar.x, tFar.y), min(tFar.z, tMax));
-    if (!(tIn <= tOut)) return false;
+    tIn = max(max(tNear.x, tNear.y), max(tNear.z, tMin));
+    tOut = min(min(tFar.x, tFar.y), min(tFar.z, tMax));
+    return tIn <= tOut;
+}
+
+// First surface point of a slot's trilinear field along the ray on [tMin, tMax] (world t).
+SHARED_INLINE bool traceBrickSlot(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(GpuBrick) b, uint slot,
+                                  IN(Ray) worldRay, float tMin, float tMax, OUT(float) tHit) {
+    tHit = tMax;
+    float invVoxel = 1.0f / bo.voxelSize;
+    vec3 o;
+    vec3 d;
+    float tIn;
+    float tOut;
+    if (!brickSegment(inst, bo, b, worldRay, tMin, tMax, o, d, tIn, tOut)) return false;
+    vec3 invDir = bvhSafeInverse(d);
     // DDA over the voxels, starting in the one holding the entry point.
     vec3 pIn = o + tIn * d;
     ivec3 cell = clamp(ivec3(floor(pIn)), ivec3(0), ivec3(int(BRICK_VOXELS) - 1));
@@ -151,6 +162,18 @@ SHARED_INLINE vec3 brickNormal(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(G
     return sdfSafeNormalize(mat3(inst.worldFromObject) * n, vec3(0.0f, 1.0f, 0.0f));
 }
 
+// World-space unit gradient of a slot's trilinear field at object point pObject (the field's
+// true surface normal there; at a root reached from outside it faces the ray).
+SHARED_INLINE vec3 brickGradient(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(GpuBrick) b, uint slot, IN(vec3) pObject) {
+    vec3 q = (pObject - b.lo) / bo.voxelSize;
+    uvec3 cell = uvec3(clamp(ivec3(floor(q)), ivec3(0), ivec3(int(BRICK_VOXELS) - 1)));
+    vec4 lo;
+    vec4 hi;
+    brickVoxelCorners(slot, cell, 1.0f, lo, hi);
+    vec3 g = voxelTrilinearGradient(lo, hi, clamp(q - vec3(cell), vec3(0.0f), vec3(1.0f)));
+    return sdfSafeNormalize(mat3(inst.worldFromObject) * g, vec3(0.0f, 1.0f, 0.0f));
+}
+
 SHARED_INLINE HybridHit emptyHybridHit(float tMax) {
     HybridHit h;
     h.t = tMax;
@@ -180,9 +203,14 @@ SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick,
     bool isActive = (activeWord & BRICK_ACTIVE_BIT) != 0u;
     bool holdsTriangles = (b.flags & BRICK_FLAG_TRIANGLES) != 0u;
     h.brick = brick;
+    // Bricks can reach a little past the entry's padded box (the lattice is rounded up to whole
+    // bricks); like Hybrid-A, roots and triangles count only inside that box.
+    float t0;
+    float t1;
+    if (!clipToSdfEntry(inst, fc.blendRadius, worldRay, tMin, RAY_TMAX, t0, t1)) return false;
     if (fc.pipeline == PIPELINE_HYBRID_B_SDF) {
         float tS;
-        if (!isActive || !traceBrickSlot(inst, bo, b, slot, worldRay, tMin, tMax, tS)) return false;
+        if (!isActive || !traceBrickSlot(inst, bo, b, slot, worldRay, t0, min(t1, tMax), tS)) return false;
         tHit = tS;
         h.t = tS;
         h.alpha = 1.0f;
@@ -193,18 +221,10 @@ SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick,
     // As in Hybrid-A, both candidates come from segments that do not depend on tMax (the
     // closest hit so far differs between backends' traversal orders).
     float tS = RAY_TMAX;
-    bool sdfValid = isActive && traceBrickSlot(inst, bo, b, slot, worldRay, tMin, RAY_TMAX, tS);
+    bool sdfValid = isActive && traceBrickSlot(inst, bo, b, slot, worldRay, t0, t1, tS);
     if (!sdfValid && !holdsTriangles) return false;
-    float t0;
-    float t1;
     TriangleHit tri;
-    tri.t = RAY_TMAX;
-    tri.instanceIndex = BVH_INVALID_INDEX;
-    tri.triangleIndex = BVH_INVALID_INDEX;
-    tri.barycentrics = vec2(0.0f);
-    bool triValid = false;
-    if (clipToSdfEntry(inst, fc.blendRadius, worldRay, tMin, RAY_TMAX, t0, t1))
-        triValid = backendHybridTriangle(worldRay, t0, t1, tri);
+    bool triValid = backendHybridTriangle(worldRay, t0, t1, tri);
     if (!sdfValid && !triValid) return false;
     Candidate sdf;
     sdf.valid = sdfValid;
@@ -224,6 +244,16 @@ SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick,
     Composite c = composeHit(triangleCandidate(worldRay, triValid, tri), sdf, influence, fc.compositionLower,
                              fc.compositionUpper);
     if (!c.valid || !(c.t < tMax) || !(c.t >= tMin)) return false;
+    // A brick reports only what lies in it: the triangle found on the entry's segment may be
+    // another brick's, and that brick reports it. Then which bricks a traversal skips past the
+    // closest hit cannot change the result, so both backends agree.
+    vec3 o;
+    vec3 d;
+    float tIn;
+    float tOut;
+    if (!brickSegment(inst, bo, b, worldRay, tMin, RAY_TMAX, o, d, tIn, tOut)) return false;
+    float slack = 1e-5f * max(1.0f, abs(c.t));
+    if (c.t < tIn - slack || c.t > tOut + slack) return false;
     tHit = c.t;
     h.t = c.t;
     h.alpha = c.source;
@@ -275,7 +305,8 @@ SHARED_INLINE bool intersectBrickEntry(IN(FrameConstants) fc, uint entry, IN(Ray
     return found;
 }
 
-// Shaded surface of a Hybrid-B result: the brick normal and the blended colour at the SDF hit,
+// Shaded surface of a Hybrid-B result: the brick normals (geometric: the trilinear gradient;
+// shading: the interpolated stored normals) and the blended colour at the SDF hit,
 // mixed with the triangle's by alpha as in hybridSurface.
 SHARED_INLINE SurfacePoint brickSurface(IN(FrameConstants) fc, IN(Ray) ray, uint entry, IN(HybridHit) h) {
     GpuInstance inst = fetchInstance(entry);
@@ -283,8 +314,13 @@ SHARED_INLINE SurfacePoint brickSurface(IN(FrameConstants) fc, IN(Ray) ray, uint
     GpuBrick b = fetchBrick(h.brick);
     SurfacePoint s;
     s.position = ray.origin + h.tSdf * ray.direction;
-    s.shadingNormal = brickNormal(inst, bo, b, brickSlotOf(inst, bo, h.brick), vec3(inst.objectFromWorld * vec4(s.position, 1.0f)));
-    s.geometricNormal = s.shadingNormal;
+    uint slot = brickSlotOf(inst, bo, h.brick);
+    vec3 pObject = vec3(inst.objectFromWorld * vec4(s.position, 1.0f));
+    s.geometricNormal = brickGradient(inst, bo, b, slot, pObject);
+    s.shadingNormal = brickNormal(inst, bo, b, slot, pObject);
+    // Across a sharp edge the interpolated normals can turn away from the viewer (dark dots
+    // along silhouettes); the field's own gradient cannot.
+    if (dot(s.shadingNormal, ray.direction) > 0.0f) s.shadingNormal = s.geometricNormal;
     ContributorList list = gatherContributors(entry);
     s.albedo = evalBlendedField(s.position, list, fc.blendOperator, fc.blendRadius, false).color;
     if (h.alpha >= 1.0f || h.triEntry == BVH_INVALID_INDEX) {

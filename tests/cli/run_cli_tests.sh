@@ -94,8 +94,10 @@ for f in "$models/IndexOutOfRange/IndexOutOfRange.gltf" "$models/IndexOutOfRange
 done
 [ -e "$tmp/x.exr" ] && { echo "FAIL: a failed render left $tmp/x.exr"; failures=$((failures + 1)); }
 
-# --- not built yet: exit 1, says so; passes a pipeline does not have: exit 2 ---
-expect 1 "not implemented" "$meldrt" render "$src/scenes/default.json" -o "$tmp/x.exr" --pipeline hybrid-b
+# --- hybrid-b renders (and reports its bricks); passes a pipeline does not have: exit 2 ---
+expect 0 "pipeline hybrid-b" "$meldrt" render "$src/scenes/default.json" -o "$tmp/x.exr" --pipeline hybrid-b --size 64x36
+expect 0 "bricks updated [0-9]+ of [0-9]+" "$meldrt" render "$src/scenes/default.json" -o "$tmp/x.exr" --pipeline hybrid-b --brick-update full --size 64x36 --stats
+expect 2 "--brick-update" "$meldrt" render "$src/scenes/default.json" -o "$tmp/x.exr" --pipeline hybrid-b --brick-update sometimes
 expect 2 "no SDF pass" "$meldrt" render "$src/scenes/default.json" -o "$tmp/x.exr" --pipeline triangle --pass all
 
 # --- --pass all: one EXR per pass and a contact sheet ---

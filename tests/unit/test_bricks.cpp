@@ -208,12 +208,3 @@ TEST_CASE("the active word says whether a brick's texels change sign", "[bricks]
     CHECK(active > 0);
     CHECK(active < run.values.size());
 }
-
-TEST_CASE("debug: reference hybrid-b render", "[.debug]") {
-    Scene scene = loadTestScene(std::getenv("DBG_SCENE"));
-    FrameDesc desc{64, 36, 0.0f, PipelineKind::HybridB};
-    AovImage img = renderReference(scene, desc);
-    uint32_t hits = 0;
-    for (auto& p : img.pixels) hits += std::isfinite(p.depth);
-    WARN("hits " << hits);
-}
