@@ -223,8 +223,17 @@ SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick,
     float tS = RAY_TMAX;
     bool sdfValid = isActive && traceBrickSlot(inst, bo, b, slot, worldRay, t0, t1, tS);
     if (!sdfValid && !holdsTriangles) return false;
+    // The brick reports only results inside itself (below), so without a root of its own it
+    // can only report a triangle inside it: look there alone, a much shorter query.
+    vec3 o;
+    vec3 d;
+    float tIn;
+    float tOut;
+    if (!brickSegment(inst, bo, b, worldRay, tMin, RAY_TMAX, o, d, tIn, tOut)) return false;
+    float slack = 1e-5f * max(1.0f, abs(tOut));
     TriangleHit tri;
-    bool triValid = backendHybridTriangle(worldRay, t0, t1, tri);
+    bool triValid = sdfValid ? backendHybridTriangle(worldRay, t0, t1, tri)
+                             : backendHybridTriangle(worldRay, max(t0, tIn - slack), min(t1, tOut + slack), tri);
     if (!sdfValid && !triValid) return false;
     Candidate sdf;
     sdf.valid = sdfValid;
@@ -247,12 +256,6 @@ SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick,
     // A brick reports only what lies in it: the triangle found on the entry's segment may be
     // another brick's, and that brick reports it. Then which bricks a traversal skips past the
     // closest hit cannot change the result, so both backends agree.
-    vec3 o;
-    vec3 d;
-    float tIn;
-    float tOut;
-    if (!brickSegment(inst, bo, b, worldRay, tMin, RAY_TMAX, o, d, tIn, tOut)) return false;
-    float slack = 1e-5f * max(1.0f, abs(c.t));
     if (c.t < tIn - slack || c.t > tOut + slack) return false;
     tHit = c.t;
     h.t = c.t;

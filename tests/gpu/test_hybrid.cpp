@@ -1,5 +1,6 @@
-// Hybrid-A: isolation (exactly the triangle pass), blending (the source channel), and the
-// backends against each other and the C++ reference.
+// Both hybrid pipelines (Hybrid-A sphere tracing, Hybrid-B bricks): isolation (exactly the
+// triangle pass), blending (the source channel), and the backends against each other and the
+// C++ reference.
 #include "gpu_test_util.h"
 
 #include "frame/cpu_reference.h"
@@ -33,11 +34,12 @@ bool same(float a, float b) { return a == b || (std::isnan(a) && std::isnan(b));
 
 // No instance is within blend reach of another: the composite must be the triangle pass on
 // every pixel and channel (compared exactly), silhouettes included.
-TEST_CASE("Hybrid-A renders isolated instances exactly like the triangle pass", "[gpu][hybrid-a]") {
+TEST_CASE("hybrid pipelines render isolated instances exactly like the triangle pass", "[gpu][hybrid]") {
     std::string name = GENERATE("isolated", "isolated_closeup");
+    PipelineKind pipeline = GENERATE(PipelineKind::HybridA, PipelineKind::HybridB);
     Scene scene = loadTestScene(name);
     for (BackendKind backend : testBackends()) {
-        AovImage hybrid = render(backend, scene, PipelineKind::HybridA);
+        AovImage hybrid = render(backend, scene, pipeline);
         AovImage tri = render(backend, scene, PipelineKind::Triangle);
         uint64_t differing = 0, hits = 0, sdf = 0;
         for (size_t i = 0; i < hybrid.pixels.size(); ++i) {
@@ -47,8 +49,11 @@ TEST_CASE("Hybrid-A renders isolated instances exactly like the triangle pass", 
             hits += std::isfinite(a.depth) ? 1 : 0;
             sdf += a.source != 0.0f ? 1 : 0;
         }
-        INFO(name << " on " << toString(backend) << ": " << differing << " differing pixels, " << hits << " hits");
-        if (differing) writeDiffPng(outputDir() / (name + "-" + toString(backend) + "-isolation-diff.png"), hybrid, tri);
+        INFO(name << " " << toString(pipeline) << " on " << toString(backend) << ": " << differing << " differing pixels, "
+                  << hits << " hits");
+        if (differing)
+            writeDiffPng(outputDir() / (name + "-" + toString(pipeline) + "-" + toString(backend) + "-isolation-diff.png"),
+                         hybrid, tri);
         CHECK(differing == 0);
         CHECK(sdf == 0);
         CHECK(hits > hybrid.pixels.size() / 2);
@@ -57,12 +62,13 @@ TEST_CASE("Hybrid-A renders isolated instances exactly like the triangle pass", 
 
 // Where the ball and the crate nearly touch, the composite shows the blended bridge
 // (source 1 or interpolating); on their far sides it shows the triangles (source 0).
-TEST_CASE("Hybrid-A shows the SDF on the bridge and triangles on the far sides", "[gpu][hybrid-a]") {
+TEST_CASE("hybrid pipelines show the SDF on the bridge and triangles on the far sides", "[gpu][hybrid]") {
+    PipelineKind pipeline = GENERATE(PipelineKind::HybridA, PipelineKind::HybridB);
     Scene scene = loadTestScene("hybrid_bridge");
-    FrameDesc desc{scene.render.width, scene.render.height, 0.0f, PipelineKind::HybridA};
+    FrameDesc desc{scene.render.width, scene.render.height, 0.0f, pipeline};
     gpu::FrameConstants fc = makeFrameConstants(scene, desc);
     for (BackendKind backend : testBackends()) {
-        AovImage image = render(backend, scene, PipelineKind::HybridA);
+        AovImage image = render(backend, scene, pipeline);
         uint32_t bridge = 0, bridgeSdf = 0, far = 0, farSdf = 0;
         for (uint32_t y = 0; y < desc.height; ++y)
             for (uint32_t x = 0; x < desc.width; ++x) {
@@ -74,8 +80,8 @@ TEST_CASE("Hybrid-A shows the SDF on the bridge and triangles on the far sides",
                 if (std::abs(p.x + 0.03f) < 0.04f) bridge++, bridgeSdf += px.source > 0.0f ? 1 : 0;
                 if (p.x < -0.55f || p.x > 0.5f) far++, farSdf += px.source > 0.0f ? 1 : 0;
             }
-        writePng(outputDir() / (std::string("hybrid_bridge-") + toString(backend) + ".png"), image);
-        INFO(toString(backend) << ": bridge " << bridgeSdf << "/" << bridge << " SDF, far sides " << farSdf << "/" << far);
+        writePng(outputDir() / (std::string("hybrid_bridge-") + toString(pipeline) + "-" + toString(backend) + ".png"), image);
+        INFO(toString(pipeline) << " " << toString(backend) << ": bridge " << bridgeSdf << "/" << bridge << " SDF, far sides " << farSdf << "/" << far);
         CHECK(bridge > 20);
         CHECK(bridgeSdf > bridge / 2);
         CHECK(far > 200);
@@ -83,13 +89,33 @@ TEST_CASE("Hybrid-A shows the SDF on the bridge and triangles on the far sides",
     }
 }
 
-TEST_CASE("Hybrid-A composites agree between the backends and with the C++ reference", "[gpu][hybrid-a]") {
+TEST_CASE("hybrid composites agree between the backends and with the C++ reference", "[gpu][hybrid]") {
     std::string name = GENERATE("hybrid_bridge", "sdf_default");
+    PipelineKind pipeline = GENERATE(PipelineKind::HybridA, PipelineKind::HybridB);
     Scene scene = loadTestScene(name);
     CompareTolerance tol;
     tol.maxFailingFraction = 2e-3;
-    AovImage reference = renderReference(scene, {scene.render.width, scene.render.height, 0.0f, PipelineKind::HybridA});
+    AovImage reference = renderReference(scene, {scene.render.width, scene.render.height, 0.0f, pipeline});
     for (BackendKind backend : testBackends())
-        requireSimilar(render(backend, scene, PipelineKind::HybridA), reference,
-                       name + "-hybrid-a-" + toString(backend) + "-vs-cpu", tol);
+        requireSimilar(render(backend, scene, pipeline), reference,
+                       name + "-" + toString(pipeline) + "-" + toString(backend) + "-vs-cpu", tol);
+}
+
+// The two hybrid pipelines differ only in how they find the SDF hit (sphere tracing vs the
+// trilinear brick field): on the default scene their composites agree except along the edges
+// of blend zones. Tolerance: 0.05 per channel, on at most 1 % of pixels (measured: 0.5 %
+// over 0.02 at 512x288).
+TEST_CASE("Hybrid-B and Hybrid-A composites agree on the default scene", "[gpu][hybrid]") {
+    Scene scene = loadScene(sourceDir() / "scenes/default.json");
+    scene.render.width = 256;
+    scene.render.height = 144;
+    CompareTolerance tol;
+    tol.color = 0.05f;
+    tol.depth = 0.05f;
+    tol.normal = 0.5f;
+    tol.source = 1.0f;
+    tol.maxFailingFraction = 0.01;
+    for (BackendKind backend : testBackends())
+        requireSimilar(render(backend, scene, PipelineKind::HybridB), render(backend, scene, PipelineKind::HybridA),
+                       std::string("default-hybrid-b-vs-a-") + toString(backend), tol);
 }

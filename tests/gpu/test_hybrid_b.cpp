@@ -1,0 +1,178 @@
+// Hybrid-B on the GPU: the update pass against the C++ update on every texel, incremental
+// against full updates after animated frames, static frames that refresh nothing, and the
+// memory of the brick storage in its categories.
+#include "gpu_test_util.h"
+
+#include "frame/brick_schedule.h"
+#include "frame/sdf_scene.h"
+#include "render/renderer.h"
+#include "sdf/cpu_sdf_data.h"
+#include "sdf/sdf_cache.h"
+#include "shared/brick_layout.h"
+
+#include <catch2/generators/catch_generators.hpp>
+
+#include <cmath>
+
+using namespace meldrt;
+using namespace meldrt::test;
+
+namespace {
+
+// The default scene with a second mover, so instances enter and leave each other's reach.
+Scene animatedScene() {
+    Scene scene = loadScene(sourceDir() / "scenes/default.json");
+    scene.render.width = 64;
+    scene.render.height = 36;
+    scene.instances[1].animation.amplitude = 0.3f;
+    scene.instances[3].animation = scene.instances[1].animation;
+    scene.instances[3].animation.axis = glm::vec3(0, 0, 1);
+    scene.instances[3].animation.phase = 0.3f;
+    return scene;
+}
+
+const std::vector<float> kTimes{0.0f, 0.7f, 0.7f, 1.9f, 3.1f};
+
+FrameDesc frameAt(const Scene& scene, float t, BrickUpdate mode) {
+    FrameDesc desc{scene.render.width, scene.render.height, t, PipelineKind::HybridB};
+    desc.brickUpdate = mode;
+    return desc;
+}
+
+// Texels of `slot`.
+std::vector<glm::vec4> slotTexels(const std::vector<glm::vec4>& texels, uint32_t slot) {
+    return {texels.begin() + size_t(slot) * gpu::BRICK_TEXELS, texels.begin() + size_t(slot + 1) * gpu::BRICK_TEXELS};
+}
+
+} // namespace
+
+TEST_CASE("the GPU brick update equals the C++ update on every texel", "[gpu][hybrid-b]") {
+    Scene scene = animatedScene();
+    BrickUpdate mode = GENERATE(BrickUpdate::Incremental, BrickUpdate::Full);
+    for (BackendKind backend : testBackends()) {
+        Context ctx({backend, true});
+        Renderer renderer(ctx, scene);
+        for (float t : kTimes) renderer.renderFrame(frameAt(scene, t, mode));
+        CHECK(ctx.validationMessageCount() == 0);
+        BrickSnapshot gpuState = renderer.brickSnapshot();
+
+        // The same frames on the CPU, with the renderer's own brick set.
+        SdfSceneData fields = buildSdfSceneData(scene, {true, false}, defaultSdfCacheDir());
+        GeometryBuffers geometry = buildGeometryBuffers(scene.meshes);
+        BrickScheduler scheduler(*gpuState.set);
+        CpuBrickData cpu;
+        cpu.set = gpuState.set;
+        BrickPlan plan;
+        for (float t : kTimes) {
+            FrameData frame = prepareFrame(scene, geometry, frameAt(scene, t, mode), &gpuState.set->objectBounds);
+            plan = scheduler.plan(scene, frame, mode);
+            CpuTraceScene trace = CpuTraceScene::fromBuffers(buildGeometryBuffers(scene.meshes), frame.entries, frame.entryBvh);
+            CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
+            CpuTraceScene::Bind bt(trace);
+            CpuSdfData::Bind bs(sdf);
+            CpuBrickData::Bind bb(cpu);
+            runBrickWorkCpu(frame.constants, plan, cpu);
+        }
+        // Same schedule (same code on the same inputs), so the slot tables match exactly.
+        REQUIRE(gpuState.slots.size() >= plan.slotTable.size());
+        for (size_t i = 0; i < plan.slotTable.size(); ++i) REQUIRE(gpuState.slots[i] == plan.slotTable[i]);
+        float worstValue = 0.0f, worstNormal = 0.0f;
+        uint32_t activeMismatch = 0, nearZero = 0, checkedSlots = 0;
+        std::vector<bool> seen(plan.slotCount, false);
+        for (uint32_t slot : plan.slotTable) {
+            if (seen[slot]) continue;
+            seen[slot] = true;
+            ++checkedSlots;
+            std::vector<glm::vec4> g = slotTexels(gpuState.texels, slot), c = slotTexels(cpu.texels, slot);
+            bool ambiguous = false;
+            for (uint32_t t = 0; t < gpu::BRICK_TEXELS; ++t) {
+                worstValue = std::max(worstValue, std::abs(g[t].w - c[t].w));
+                worstNormal = std::max(worstNormal, glm::length(glm::vec3(g[t]) - glm::vec3(c[t])));
+                ambiguous = ambiguous || std::abs(c[t].w) < 1e-5f;
+            }
+            // A sign may flip between GPU and CPU only for a texel within rounding of zero.
+            if (gpuState.active[slot] != cpu.active[slot]) ++(ambiguous ? nearZero : activeMismatch);
+        }
+        INFO(toString(backend) << " " << toString(mode) << ": " << checkedSlots << " slots, worst value diff "
+                               << worstValue << ", worst normal diff " << worstNormal);
+        CHECK(checkedSlots > 500);
+        CHECK(worstValue <= 1e-5f); // object units (the coarse voxel is 1/64)
+        CHECK(worstNormal <= 1e-3f);
+        CHECK(activeMismatch == 0);
+        CHECK(nearZero <= 2);
+    }
+}
+
+TEST_CASE("incremental brick updates on the GPU equal full ones; static frames refresh none", "[gpu][hybrid-b]") {
+    Scene scene = animatedScene();
+    for (BackendKind backend : testBackends()) {
+        Context ctx({backend, true});
+        Renderer incremental(ctx, scene), full(ctx, scene);
+        std::vector<uint32_t> incUpdated, fullUpdated;
+        AovImage incImage, fullImage;
+        for (float t : kTimes) {
+            incImage = incremental.render(frameAt(scene, t, BrickUpdate::Incremental));
+            incUpdated.push_back(incremental.lastStats().bricksUpdated);
+            fullImage = full.render(frameAt(scene, t, BrickUpdate::Full));
+            fullUpdated.push_back(full.lastStats().bricksUpdated);
+            CHECK(full.lastStats().bricksUpdated == full.lastStats().bricksTotal);
+        }
+        CHECK(ctx.validationMessageCount() == 0);
+        INFO(toString(backend) << ": bricks updated per frame, incremental " << incUpdated[0] << "," << incUpdated[1]
+                               << "," << incUpdated[2] << "," << incUpdated[3] << "," << incUpdated[4] << "; full "
+                               << fullUpdated[0]);
+        CHECK(incUpdated[2] == 0); // the repeated time: nothing moved
+        for (size_t f = 1; f < kTimes.size(); ++f) CHECK(incUpdated[f] < fullUpdated[f]);
+
+        // Every (instance, brick) reads the same values either way.
+        BrickSnapshot a = incremental.brickSnapshot(), b = full.brickSnapshot();
+        GeometryBuffers geometry = buildGeometryBuffers(scene.meshes);
+        FrameData frame = prepareFrame(scene, geometry, frameAt(scene, kTimes.back(), BrickUpdate::Full), &a.set->objectBounds);
+        // Slot-table offsets follow entry order and object brick counts, the same in both.
+        float worst = 0.0f;
+        uint32_t offset = 0, compared = 0;
+        for (const gpu::GpuInstance& e : frame.entries) {
+            if (e.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
+            uint32_t count = a.set->objects[e.objectIndex].brickCount;
+            for (uint32_t k = 0; k < count; ++k, ++compared) {
+                std::vector<glm::vec4> ta = slotTexels(a.texels, a.slots[offset + k]);
+                std::vector<glm::vec4> tb = slotTexels(b.texels, b.slots[offset + k]);
+                for (uint32_t t = 0; t < gpu::BRICK_TEXELS; ++t)
+                    worst = std::max(worst, std::abs(ta[t].w - tb[t].w) / std::max(1.0f, std::abs(tb[t].w)));
+                CHECK((a.active[a.slots[offset + k]] & gpu::BRICK_ACTIVE_BIT) ==
+                      (b.active[b.slots[offset + k]] & gpu::BRICK_ACTIVE_BIT));
+            }
+            offset += count;
+        }
+        INFO("worst relative texel difference " << worst << " over " << compared << " bricks");
+        CHECK(compared > 1000);
+        CHECK(worst <= 1e-5f);
+        CompareTolerance tol;
+        requireSimilar(incImage, fullImage, std::string("incremental-vs-full-") + toString(backend), tol);
+    }
+}
+
+TEST_CASE("brick storage is accounted as brick data and recalculated SDF", "[gpu][hybrid-b]") {
+    Scene scene = animatedScene();
+    for (BackendKind backend : testBackends()) {
+        Context ctx({backend, true});
+        auto bytes = [&](MemoryCategory c) { return ctx.memoryStats().bytes[size_t(c)]; };
+        Renderer renderer(ctx, scene);
+        renderer.renderFrame({scene.render.width, scene.render.height, 0.0f, PipelineKind::HybridA});
+        CHECK(bytes(MemoryCategory::SdfRecalculated) == 0); // no bricks before a Hybrid-B frame
+        CHECK(bytes(MemoryCategory::BrickData) == 0);
+        renderer.renderFrame(frameAt(scene, 0.0f, BrickUpdate::Incremental));
+        uint32_t firstWork = renderer.lastStats().bricksUpdated; // the largest work list
+        renderer.renderFrame(frameAt(scene, 0.7f, BrickUpdate::Incremental));
+        BrickSnapshot s = renderer.brickSnapshot();
+        // Texels (vec4 each) are the recalculated SDF; everything else of the bricks is brick data.
+        CHECK(bytes(MemoryCategory::SdfRecalculated) == s.texels.size() * sizeof(glm::vec4));
+        uint64_t brickData = s.active.size() * 4 + s.slots.size() * 4 + s.set->objects.size() * sizeof(gpu::GpuBrickObject) +
+                             s.set->bricks.size() * sizeof(gpu::GpuBrick) + sizeof(gpu::GpuBrickWork);
+        if (backend == BackendKind::RayTracing) brickData += s.set->nodes.size() * 32 + s.set->indices.size() * 4;
+        INFO(toString(backend) << ": brick data " << bytes(MemoryCategory::BrickData) << " B, at least " << brickData);
+        CHECK(bytes(MemoryCategory::BrickData) >= brickData);
+        // Plus the work list, sized for the largest frame so far.
+        CHECK(bytes(MemoryCategory::BrickData) <= brickData + firstWork * sizeof(gpu::GpuBrickWork));
+    }
+}
