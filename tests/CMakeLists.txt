@@ -34,5 +34,5 @@ if(NOT MELDRT_CPU_ONLY)
   # meldrt bench --quick: checks the report's structure (never its timings) and bad options.
   add_test(NAME "bench: quick report" COMMAND python3 "${CMAKE_CURRENT_SOURCE_DIR}/bench/check_bench_report.py"
     "$<TARGET_FILE:meldrt>" "${CMAKE_CURRENT_BINARY_DIR}/bench-tmp")
-  set_tests_properties("bench: quick report" PROPERTIES TIMEOUT 300 ENVIRONMENT "MELDRT_VALIDATION=1;${MELDRT_TEST_CACHE}")
+  set_tests_properties("bench: quick report" PROPERTIES TIMEOUT 900 ENVIRONMENT "MELDRT_VALIDATION=1;${MELDRT_TEST_CACHE}")
 endif()

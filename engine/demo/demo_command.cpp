@@ -324,8 +324,10 @@ private:
         // The pass views mirror `meldrt render --pass` (engine/cli/main.cpp passImages): the
         // triangle pass is the triangle pipeline, the SDF pass the SDF-only pipeline on the
         // hybrid's coarse grids (fine grids for the SDF-only pipeline itself; the triangle
-        // pipeline has no SDF pass, so it shows the SDF-only baseline).
+        // pipeline has no SDF pass, so it shows the SDF-only baseline); Hybrid-B's is its
+        // brick-set SDF alone.
         if (pass_ == PassView::Triangle) d.pipeline = PipelineKind::Triangle;
+        else if (pass_ == PassView::Sdf && pipeline_ == PipelineKind::HybridB) d.brickSdfOnly = true;
         else if (pass_ == PassView::Sdf) {
             d.pipeline = PipelineKind::SdfOnly;
             d.fineGrids = pipeline_ == PipelineKind::SdfOnly || pipeline_ == PipelineKind::Triangle;

@@ -133,14 +133,21 @@ void runBrickWorkCpu(const gpu::FrameConstants& fc, const BrickPlan& plan, CpuBr
     data.slots = plan.slotTable;
     data.texels.resize(size_t(plan.slotCount) * gpu::BRICK_TEXELS, glm::vec4(0.0f));
     data.active.resize(plan.slotCount, 0u);
+    std::vector<float> ring(gpu::BRICK_RING_POINTS);
     for (const gpu::GpuBrickWork& w : plan.work) {
+        for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i) ring[i] = gpu::brickUpdateDistance(fc, w, gpu::brickRingPoint(i));
+        auto at = [&](const glm::ivec3& r) { return ring[gpu::brickRingIndex(r)]; };
         bool anyNegative = false, anyNonNegative = false;
         for (uint32_t z = 0; z < gpu::BRICK_TEXELS_PER_AXIS; ++z)
             for (uint32_t y = 0; y < gpu::BRICK_TEXELS_PER_AXIS; ++y)
                 for (uint32_t x = 0; x < gpu::BRICK_TEXELS_PER_AXIS; ++x) {
-                    glm::vec4 t = gpu::brickUpdateTexel(fc, w, glm::uvec3(x, y, z));
-                    data.texels[gpu::brickTexelIndex(w.slot, x, y, z)] = t;
-                    (t.w < 0.0f ? anyNegative : anyNonNegative) = true;
+                    glm::ivec3 r(x + 1, y + 1, z + 1);
+                    float v = at(r);
+                    glm::vec3 n = gpu::brickNormalFromDifferences(at(r - glm::ivec3(1, 0, 0)), at(r + glm::ivec3(1, 0, 0)),
+                                                                   at(r - glm::ivec3(0, 1, 0)), at(r + glm::ivec3(0, 1, 0)),
+                                                                   at(r - glm::ivec3(0, 0, 1)), at(r + glm::ivec3(0, 0, 1)));
+                    data.texels[gpu::brickTexelIndex(w.slot, x, y, z)] = glm::vec4(n, v);
+                    (v < 0.0f ? anyNegative : anyNonNegative) = true;
                 }
         data.active[w.slot] = ((anyNegative && anyNonNegative) ? gpu::BRICK_ACTIVE_BIT : 0u) |
                               (w.count << gpu::BRICK_CONTRIBUTOR_SHIFT);

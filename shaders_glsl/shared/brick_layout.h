@@ -35,20 +35,40 @@ SHARED_INLINE uint brickTexelIndex(uint slot, uint x, uint y, uint z) {
     return slot * BRICK_TEXELS + (z * BRICK_TEXELS_PER_AXIS + y) * BRICK_TEXELS_PER_AXIS + x;
 }
 
-// The update pass for one texel: the blend of the work item's contributors at the texel,
-// converted to the instance's object space (distance / scale, normal rotated back).
-SHARED_INLINE vec4 brickUpdateTexel(IN(FrameConstants) fc, IN(GpuBrickWork) work, IN(uvec3) local) {
+// The update pass evaluates the blended distance on the brick's texels plus a one-texel ring
+// around them (12^3 lattice points), so every texel's normal is a central difference, the same
+// on both sides of a brick face. Ring point r (0..11 per axis) is lattice offset r - 1 from the
+// brick's first texel.
+SHARED_CONST uint BRICK_RING_PER_AXIS = 12u;
+SHARED_CONST uint BRICK_RING_POINTS = 1728u;
+
+SHARED_INLINE uint brickRingIndex(IN(ivec3) r) {
+    return (uint(r.z) * BRICK_RING_PER_AXIS + uint(r.y)) * BRICK_RING_PER_AXIS + uint(r.x);
+}
+
+SHARED_INLINE ivec3 brickRingPoint(uint i) {
+    return ivec3(int(i % BRICK_RING_PER_AXIS), int((i / BRICK_RING_PER_AXIS) % BRICK_RING_PER_AXIS),
+                 int(i / (BRICK_RING_PER_AXIS * BRICK_RING_PER_AXIS)));
+}
+
+// Blended distance (object units of the work item's instance) of the work item's contributors at
+// ring point r. Distances only: a normal per contributor would cost several times more.
+SHARED_INLINE float brickUpdateDistance(IN(FrameConstants) fc, IN(GpuBrickWork) work, IN(ivec3) r) {
     GpuInstance inst = fetchInstance(work.entry);
     GpuBrickObject bo = fetchBrickObject(inst.objectIndex);
     GpuBrick b = fetchBrick(work.brick);
-    vec3 pWorld = vec3(inst.worldFromObject * vec4(brickTexelPoint(bo, b, local), 1.0f));
+    vec3 g = vec3(ivec3(brickCoord(b) * BRICK_VOXELS) + r - ivec3(1));
+    vec3 pWorld = vec3(inst.worldFromObject * vec4(bo.origin + bo.voxelSize * g, 1.0f));
     ContributorList list;
     for (uint k = 0u; k < MAX_BLEND_CONTRIBUTORS; ++k) list.ids[k] = k < work.count ? work.ids[k] : work.entry;
     list.count = work.count;
     list.overflow = 0u;
-    FieldSample s = evalBlendedField(pWorld, list, fc.blendOperator, fc.blendRadius, false);
-    vec3 n = sdfSafeNormalize(mat3(inst.objectFromWorld) * s.normal, vec3(0.0f, 1.0f, 0.0f));
-    return vec4(n, s.distance / max(inst.scale, 1e-12f));
+    return evalBlendedDistance(pWorld, list, fc.blendOperator, fc.blendRadius, false) / max(inst.scale, 1e-12f);
+}
+
+// Object-space unit normal from the six neighbours' distances (central differences).
+SHARED_INLINE vec3 brickNormalFromDifferences(float xm, float xp, float ym, float yp, float zm, float zp) {
+    return sdfSafeNormalize(vec3(xp - xm, yp - ym, zp - zm), vec3(0.0f, 1.0f, 0.0f));
 }
 
 MELDRT_NAMESPACE_END
