@@ -46,4 +46,9 @@ struct Command {
 
 Command parseCommandLine(int argc, char** argv);
 
+// Option values shared by the sub-commands (same spellings and messages everywhere).
+BackendKind parseBackend(const std::string& v);
+PipelineKind parsePipeline(const std::string& v);
+uint32_t parseDimension(const std::string& s, const std::string& whole); // one side of --size WxH
+
 } // namespace meldrt

@@ -44,22 +44,6 @@ const char* toString(PassView view) {
 
 namespace {
 
-// Same spellings and messages as `meldrt render` (engine/cli/options.cpp).
-BackendKind parseBackend(const std::string& v) {
-    if (v == "auto") return BackendKind::Auto;
-    if (v == "rt") return BackendKind::RayTracing;
-    if (v == "compute") return BackendKind::Compute;
-    throw UsageError("--backend: expected auto, rt or compute, got '" + v + "'");
-}
-
-PipelineKind parsePipeline(const std::string& v) {
-    if (v == "triangle") return PipelineKind::Triangle;
-    if (v == "sdf-only") return PipelineKind::SdfOnly;
-    if (v == "hybrid-a") return PipelineKind::HybridA;
-    if (v == "hybrid-b") return PipelineKind::HybridB;
-    throw UsageError("--pipeline: expected triangle, sdf-only, hybrid-a or hybrid-b, got '" + v + "'");
-}
-
 PassView parsePass(const std::string& v) {
     if (v == "composite") return PassView::Composite;
     if (v == "triangle") return PassView::Triangle;
@@ -68,13 +52,6 @@ PassView parsePass(const std::string& v) {
     throw UsageError("--pass: expected composite, triangle, sdf or source, got '" + v + "'");
 }
 
-uint32_t parseDimension(const std::string& s, const std::string& whole) {
-    if (s.empty() || s.size() > 5 || s.find_first_not_of("0123456789") != std::string::npos)
-        throw UsageError("--size: expected WxH with positive integers, got '" + whole + "'");
-    unsigned long v = std::stoul(s);
-    if (v == 0 || v > 16384) throw UsageError("--size: each dimension must be in 1..16384, got '" + whole + "'");
-    return uint32_t(v);
-}
 
 float parseSeconds(const std::string& option, const std::string& v, bool positive) {
     char* end = nullptr;

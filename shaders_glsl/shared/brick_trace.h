@@ -174,18 +174,6 @@ SHARED_INLINE vec3 brickGradient(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN
     return sdfSafeNormalize(mat3(inst.worldFromObject) * g, vec3(0.0f, 1.0f, 0.0f));
 }
 
-SHARED_INLINE HybridHit emptyHybridHit(float tMax) {
-    HybridHit h;
-    h.t = tMax;
-    h.alpha = 0.0f;
-    h.tSdf = tMax;
-    h.triEntry = BVH_INVALID_INDEX;
-    h.triIndex = BVH_INVALID_INDEX;
-    h.bary = vec2(0.0f);
-    h.brick = BVH_INVALID_INDEX;
-    return h;
-}
-
 // One brick of one entry, as the intersection program sees it. pipeline PIPELINE_HYBRID_B_SDF:
 // the brick field alone. PIPELINE_HYBRID_B: the brick's first root and the entry's nearest
 // hybrid triangle, composed as in Hybrid-A (hybrid.h). An inactive brick that holds no
@@ -258,14 +246,7 @@ SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick,
     // closest hit cannot change the result, so both backends agree.
     if (c.t < tIn - slack || c.t > tOut + slack) return false;
     tHit = c.t;
-    h.t = c.t;
-    h.alpha = c.source;
-    h.tSdf = tS;
-    if (triValid) {
-        h.triEntry = tri.instanceIndex;
-        h.triIndex = tri.triangleIndex;
-        h.bary = tri.barycentrics;
-    }
+    setHybridHit(c, tS, triValid, tri, h);
     return true;
 }
 

@@ -48,9 +48,9 @@ SHARED_INLINE Candidate triangleCandidate(IN(Ray) ray, bool valid, IN(TriangleHi
     return c;
 }
 
-SHARED_INLINE bool intersectHybridEntry(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
-                                        OUT(float) tHit, OUT(HybridHit) h) {
-    tHit = tMax;
+// A hybrid result with nothing found yet.
+SHARED_INLINE HybridHit emptyHybridHit(float tMax) {
+    HybridHit h;
     h.t = tMax;
     h.alpha = 0.0f;
     h.tSdf = tMax;
@@ -58,6 +58,25 @@ SHARED_INLINE bool intersectHybridEntry(IN(FrameConstants) fc, uint entry, IN(Ra
     h.triIndex = BVH_INVALID_INDEX;
     h.bary = vec2(0.0f);
     h.brick = BVH_INVALID_INDEX;
+    return h;
+}
+
+// The hybrid result of an accepted composite of SDF hit tS and triangle candidate tri.
+SHARED_INLINE void setHybridHit(IN(Composite) c, float tS, bool triValid, IN(TriangleHit) tri, INOUT(HybridHit) h) {
+    h.t = c.t;
+    h.alpha = c.source;
+    h.tSdf = tS;
+    if (triValid) {
+        h.triEntry = tri.instanceIndex;
+        h.triIndex = tri.triangleIndex;
+        h.bary = tri.barycentrics;
+    }
+}
+
+SHARED_INLINE bool intersectHybridEntry(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
+                                        OUT(float) tHit, OUT(HybridHit) h) {
+    tHit = tMax;
+    h = emptyHybridHit(tMax);
     GpuInstance inst = fetchInstance(entry);
     float t0;
     float t1;
@@ -87,14 +106,7 @@ SHARED_INLINE bool intersectHybridEntry(IN(FrameConstants) fc, uint entry, IN(Ra
                              fc.compositionUpper);
     if (!c.valid || !(c.t < tMax)) return false;
     tHit = c.t;
-    h.t = c.t;
-    h.alpha = c.source;
-    h.tSdf = tS;
-    if (triValid) {
-        h.triEntry = tri.instanceIndex;
-        h.triIndex = tri.triangleIndex;
-        h.bary = tri.barycentrics;
-    }
+    setHybridHit(c, tS, triValid, tri, h);
     return true;
 }
 

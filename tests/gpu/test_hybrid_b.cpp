@@ -10,6 +10,8 @@
 #include "sdf/sdf_cache.h"
 #include "shared/brick_layout.h"
 
+#include "../common/brick_test_util.h"
+
 #include <catch2/generators/catch_generators.hpp>
 
 #include <cmath>
@@ -58,21 +60,11 @@ TEST_CASE("the GPU brick update equals the C++ update on every texel", "[gpu][hy
 
         // The same frames on the CPU, with the renderer's own brick set.
         SdfSceneData fields = buildSdfSceneData(scene, {true, false}, defaultSdfCacheDir());
-        GeometryBuffers geometry = buildGeometryBuffers(scene.meshes);
         BrickScheduler scheduler(*gpuState.set);
         CpuBrickData cpu;
         cpu.set = gpuState.set;
         BrickPlan plan;
-        for (float t : kTimes) {
-            FrameData frame = prepareFrame(scene, geometry, frameAt(scene, t, mode), &gpuState.set->objectBounds);
-            plan = scheduler.plan(scene, frame, mode);
-            CpuTraceScene trace = CpuTraceScene::fromBuffers(buildGeometryBuffers(scene.meshes), frame.entries, frame.entryBvh);
-            CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
-            CpuTraceScene::Bind bt(trace);
-            CpuSdfData::Bind bs(sdf);
-            CpuBrickData::Bind bb(cpu);
-            runBrickWorkCpu(frame.constants, plan, cpu);
-        }
+        for (float t : kTimes) plan = runCpuBrickFrame(scene, fields, *gpuState.set, scheduler, cpu, frameAt(scene, t, mode));
         // Same schedule (same code on the same inputs), so the slot tables match exactly.
         REQUIRE(gpuState.slots.size() >= plan.slotTable.size());
         for (size_t i = 0; i < plan.slotTable.size(); ++i) REQUIRE(gpuState.slots[i] == plan.slotTable[i]);

@@ -9,6 +9,8 @@
 #include "sdf/sdf_cache.h"
 #include "shared/brick_layout.h"
 
+#include "../common/brick_test_util.h"
+
 #include <catch2/catch_test_macros.hpp>
 
 #include <algorithm>
@@ -39,7 +41,6 @@ struct FrameRun {
 
 FrameRun runFrames(const Scene& scene, const SdfSceneData& fields, const BrickSetData& set, BrickUpdate mode,
                    const std::vector<float>& times) {
-    GeometryBuffers geometry = buildGeometryBuffers(scene.meshes);
     BrickScheduler scheduler(set);
     CpuBrickData data;
     data.set = &set;
@@ -47,15 +48,9 @@ FrameRun runFrames(const Scene& scene, const SdfSceneData& fields, const BrickSe
     for (float t : times) {
         FrameDesc desc{scene.render.width, scene.render.height, t, PipelineKind::HybridB};
         desc.brickUpdate = mode;
-        FrameData frame = prepareFrame(scene, geometry, desc, &set.objectBounds);
-        BrickPlan plan = scheduler.plan(scene, frame, mode);
+        FrameData frame;
+        BrickPlan plan = test::runCpuBrickFrame(scene, fields, set, scheduler, data, desc, &frame);
         run.refreshed.push_back(plan.work.size());
-        CpuTraceScene trace = CpuTraceScene::fromBuffers(buildGeometryBuffers(scene.meshes), frame.entries, frame.entryBvh);
-        CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
-        CpuTraceScene::Bind bt(trace);
-        CpuSdfData::Bind bs(sdf);
-        CpuBrickData::Bind bb(data);
-        runBrickWorkCpu(frame.constants, plan, data);
         if (t != times.back()) continue;
         for (uint32_t e = 0; e < frame.entries.size(); ++e) {
             const gpu::GpuInstance& inst = frame.entries[e];

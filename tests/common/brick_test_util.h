@@ -1,0 +1,27 @@
+// One Hybrid-B frame on the CPU, for the brick tests: prepare the frame, schedule its bricks and
+// run the update pass's C++ form into `data`.
+#pragma once
+
+#include "accel/cpu_scene_bvh.h"
+#include "frame/brick_schedule.h"
+#include "frame/sdf_scene.h"
+#include "sdf/cpu_sdf_data.h"
+
+namespace meldrt::test {
+
+inline BrickPlan runCpuBrickFrame(const Scene& scene, const SdfSceneData& fields, const BrickSetData& set,
+                                  BrickScheduler& scheduler, CpuBrickData& data, const FrameDesc& desc,
+                                  FrameData* frameOut = nullptr) {
+    FrameData frame = prepareFrame(scene, buildGeometryBuffers(scene.meshes), desc, &set.objectBounds);
+    BrickPlan plan = scheduler.plan(scene, frame, desc.brickUpdate);
+    CpuTraceScene trace = CpuTraceScene::fromBuffers(buildGeometryBuffers(scene.meshes), frame.entries, frame.entryBvh);
+    CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
+    CpuTraceScene::Bind bt(trace);
+    CpuSdfData::Bind bs(sdf);
+    CpuBrickData::Bind bb(data);
+    runBrickWorkCpu(frame.constants, plan, data);
+    if (frameOut) *frameOut = std::move(frame);
+    return plan;
+}
+
+} // namespace meldrt::test
