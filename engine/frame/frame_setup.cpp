@@ -1,6 +1,7 @@
 #include "frame/frame_setup.h"
 
 #include "core/error.h"
+#include "sdf/brick_set.h"
 #include "sdf/cpu_sdf_data.h"
 #include "shared/composition.h"
 
@@ -111,10 +112,7 @@ gpu::FrameConstants makeFrameConstants(const Scene& scene, const FrameDesc& desc
 }
 
 Aabb proceduralObjectBox(const Scene& scene, uint32_t objectIndex) {
-    float pad = 0.0f;
-    for (const Instance& in : scene.instances)
-        if (in.objectIndex == objectIndex) pad = std::max(pad, scene.blend.radius / in.scale);
-    return paddedCube(pad);
+    return paddedCube(brickPadding(scene, objectIndex));
 }
 
 FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, const FrameDesc& desc,

@@ -36,8 +36,6 @@ struct Renderer::Impl {
     std::vector<AccelerationStructure> proceduralBlases; // per object; empty for triangle objects
     SdfGridNeeds gridsBuilt;
     Buffer gridValues, sdfObjects;
-    std::vector<gpu::GpuSdfObject> coarseObjects; // CPU copies for the brick extraction
-    std::vector<float> coarseValues;
 
     // Hybrid-B: brick set (built on first use), its scheduler and per-frame buffers.
     std::unique_ptr<BrickSetData> brickSet;
@@ -96,14 +94,19 @@ struct Renderer::Impl {
     // The brick set of every hybrid object, from the coarse fields (thesis 3.4.1).
     void ensureBricks() {
         if (brickSet) return;
-        brickSet = std::make_unique<BrickSetData>(buildBrickSet(scene, coarseObjects, coarseValues));
+        // Bricks come from the coarse fields alone; read from the grid cache once, when needed.
+        SdfSceneData coarse = buildSdfSceneData(scene, {true, false}, defaultSdfCacheDir());
+        brickSet = std::make_unique<BrickSetData>(buildBrickSet(scene, coarse.objects, coarse.gridValues));
         brickScheduler = std::make_unique<BrickScheduler>(*brickSet);
         brickSlots.reset(); // the placeholders give way to buffers tagged as brick data
         brickWork.reset();
         brickObjects = makeStorageBuffer(ctx, brickSet->objects, MemoryCategory::BrickData);
         bricks = makeStorageBuffer(ctx, brickSet->bricks, MemoryCategory::BrickData);
-        brickNodes = makeStorageBuffer(ctx, brickSet->nodes, rt ? MemoryCategory::BrickData : MemoryCategory::AccelStructures);
-        brickIndices = makeStorageBuffer(ctx, brickSet->indices, rt ? MemoryCategory::BrickData : MemoryCategory::AccelStructures);
+        // Our brick BVH is the compute backend's traversal; rt has the brick BLASes instead.
+        if (!rt) {
+            brickNodes = makeStorageBuffer(ctx, brickSet->nodes, MemoryCategory::AccelStructures);
+            brickIndices = makeStorageBuffer(ctx, brickSet->indices, MemoryCategory::AccelStructures);
+        }
         if (rt) {
             brickBlases.resize(scene.objects.size());
             for (uint32_t o = 0; o < scene.objects.size(); ++o) {
@@ -185,12 +188,6 @@ struct Renderer::Impl {
         gridsBuilt.fine |= needs.fine;
         SdfSceneData data = buildSdfSceneData(scene, gridsBuilt, defaultSdfCacheDir());
         gridValues = makeStorageBuffer(ctx, data.gridValues, MemoryCategory::SdfInitial);
-        if (gridsBuilt.coarse && coarseObjects.empty()) {
-            // Bricks are extracted from the coarse grids alone (a fine grid, if present, is unused).
-            SdfSceneData coarse = gridsBuilt.fine ? buildSdfSceneData(scene, {true, false}, defaultSdfCacheDir()) : data;
-            coarseObjects = coarse.objects;
-            coarseValues = coarse.gridValues;
-        }
         sdfObjects = makeStorageBuffer(ctx, data.objects, MemoryCategory::Other);
     }
 

@@ -22,8 +22,9 @@ struct BrickSetData {
     uint32_t latticeCandidates = 0;           // bricks of all lattices, kept or not (for reports)
 };
 
-// The padding (object units) a hybrid object's candidate set must cover outward of its surface:
-// the blend radius over the smallest instance scale (the same padding as Hybrid-A's box).
+// The padding (object units) a hybrid object's field volume must cover outward of its surface:
+// the blend radius over the smallest instance scale. Hybrid-A's box (proceduralObjectBox) and
+// Hybrid-B's candidate bricks both use it.
 float brickPadding(const Scene& scene, uint32_t objectIndex);
 
 // Builds the lattice of every hybrid object and keeps its candidate bricks: those whose own

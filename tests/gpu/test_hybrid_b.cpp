@@ -157,11 +157,11 @@ TEST_CASE("brick storage is accounted as brick data and recalculated SDF", "[gpu
         uint32_t firstWork = renderer.lastStats().bricksUpdated; // the largest work list
         renderer.renderFrame(frameAt(scene, 0.7f, BrickUpdate::Incremental));
         BrickSnapshot s = renderer.brickSnapshot();
-        // Texels (vec4 each) are the recalculated SDF; everything else of the bricks is brick data.
+        // Texels (vec4 each) are the recalculated SDF; everything else of the bricks is brick data
+        // (the compute backend's brick BVH counts as an acceleration structure).
         CHECK(bytes(MemoryCategory::SdfRecalculated) == s.texels.size() * sizeof(glm::vec4));
         uint64_t brickData = s.active.size() * 4 + s.slots.size() * 4 + s.set->objects.size() * sizeof(gpu::GpuBrickObject) +
                              s.set->bricks.size() * sizeof(gpu::GpuBrick) + sizeof(gpu::GpuBrickWork);
-        if (backend == BackendKind::RayTracing) brickData += s.set->nodes.size() * 32 + s.set->indices.size() * 4;
         INFO(toString(backend) << ": brick data " << bytes(MemoryCategory::BrickData) << " B, at least " << brickData);
         CHECK(bytes(MemoryCategory::BrickData) >= brickData);
         // Plus the work list, sized for the largest frame so far.
