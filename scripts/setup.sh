@@ -25,6 +25,7 @@ PACKAGES=(
   libopenexr-dev openexr openimageio-tools libpng-dev
   libimgui-dev xvfb xauth
   assimp-testmodels assimp-utils gnuplot-nox
+  clang libclang-rt-14-dev
 )
 BACKPORT_PACKAGES=(mesa-vulkan-drivers catch2)
 
