@@ -25,7 +25,7 @@ PACKAGES=(
   libopenexr-dev openexr openimageio-tools libpng-dev
   libimgui-dev xvfb xauth
   assimp-testmodels assimp-utils gnuplot-nox
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev libstb-dev
 )
 BACKPORT_PACKAGES=(mesa-vulkan-drivers catch2)
 
