@@ -3,6 +3,7 @@
 #include "cli/commands.h"
 #include "cli/options.h"
 #include "core/error.h"
+#include "core/platform.h"
 #include "gpu/context.h"
 #include "io/contact_sheet.h"
 #include "io/exr_io.h"
@@ -133,6 +134,9 @@ int runRender(const RenderOptions& opt) {
         if (!out.empty() && out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
 
     Context ctx({opt.backend, opt.validation});
+    std::vector<FrameDesc> descs;
+    for (const PassImage& p : images) descs.push_back(p.desc);
+    checkRenderResources(ctx, scene, descs);
     Renderer renderer(ctx, scene);
     std::vector<AovImage> frames;
     for (const PassImage& p : images) {
@@ -182,6 +186,7 @@ int run(int argc, char** argv) {
 } // namespace meldrt
 
 int main(int argc, char** argv) {
+    meldrt::installInterruptCleanup();
     try {
         return meldrt::run(argc, argv);
     } catch (const meldrt::UsageError& e) {

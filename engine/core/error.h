@@ -39,4 +39,15 @@ private:
     std::string file_, field_, message_;
 };
 
+// A scene that needs more memory or work than this machine or a MeldRT limit allows: an input
+// error (exit 2). Thrown deep inside the renderer with an empty file; withSceneFile adds it.
+class ResourceError : public InputError {
+public:
+    ResourceError(std::string file, std::string field, std::string message)
+        : InputError(std::move(file), std::move(field), std::move(message)) {}
+    ResourceError withSceneFile(const std::string& sceneFile) const {
+        return file().empty() ? ResourceError(sceneFile, field(), message()) : *this;
+    }
+};
+
 } // namespace meldrt

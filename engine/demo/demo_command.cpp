@@ -4,6 +4,7 @@
 #include "cli/commands.h"
 #include "cli/options.h"
 #include "core/error.h"
+#include "core/platform.h"
 #include "demo/camera_control.h"
 #include "demo/demo_options.h"
 #include "demo/presenter.h"
@@ -30,15 +31,6 @@
 namespace meldrt {
 namespace {
 
-volatile std::sig_atomic_t g_interrupted = 0;
-extern "C" void onSigint(int) { g_interrupted = 1; }
-
-// Restores the previous SIGINT disposition when the demo returns.
-struct SigintGuard {
-    void (*previous)(int);
-    SigintGuard() : previous(std::signal(SIGINT, onSigint)) {}
-    ~SigintGuard() { std::signal(SIGINT, previous); }
-};
 
 struct GlfwLibrary {
     GlfwLibrary() {
@@ -156,7 +148,7 @@ public:
     }
 
     int run() {
-        SigintGuard sigint;
+        DeferredInterrupts interrupts; // SIGINT/SIGTERM end the loop; the window closes cleanly
         GlfwLibrary glfw;
         Window window(width_, height_);
         window_ = window.handle;
@@ -182,7 +174,7 @@ public:
             throw;
         }
         endSession();
-        if (g_interrupted) std::fprintf(stderr, "meldrt: demo: interrupted\n");
+        if (interruptRequested()) std::fprintf(stderr, "meldrt: demo: interrupted\n");
         printSummary();
         if (validationMessages_ > 0)
             throw Error(std::to_string(validationMessages_) + " Vulkan validation message(s) reported");
@@ -252,7 +244,7 @@ private:
         std::vector<std::function<void()>> script = opt_.testSwitches ? testScript() : std::vector<std::function<void()>>{};
         size_t nextStep = 0;
         VkExtent2D shownExtent{0, 0};
-        while (!glfwWindowShouldClose(window_) && !g_interrupted) {
+        while (!glfwWindowShouldClose(window_) && !interruptRequested()) {
             if (++iterations > maxIterations) throw Error("the window could not present " + std::to_string(opt_.frames) + " frames");
             glfwPollEvents();
             applyPending();

@@ -13,11 +13,22 @@ Buffer::Buffer(Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage, Memory
     bool wantAddress = ctx.backend() == BackendKind::RayTracing;
     if (wantAddress) usage |= VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT;
 
+    ctx.reserveDeviceMemory(size, toString(category));
     VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
     info.size = std::max<VkDeviceSize>(size, 4);
     info.usage = usage;
     info.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
     VK_CHECK(vkCreateBuffer(ctx.device(), &info, nullptr, &buffer_));
+    try {
+        allocate(memory, wantAddress);
+    } catch (...) {
+        reset(); // a failed allocation (out of memory) must not leak the buffer
+        throw;
+    }
+}
+
+void Buffer::allocate(BufferMemory memory, bool wantAddress) {
+    Context& ctx = *ctx_;
 
     VkMemoryRequirements req;
     vkGetBufferMemoryRequirements(ctx.device(), buffer_, &req);

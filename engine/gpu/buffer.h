@@ -38,6 +38,8 @@ public:
     void reset();
 
 private:
+    void allocate(BufferMemory memory, bool wantAddress); // the constructor's second half
+
     Context* ctx_ = nullptr;
     VkBuffer buffer_ = VK_NULL_HANDLE;
     VkDeviceMemory memory_ = VK_NULL_HANDLE;

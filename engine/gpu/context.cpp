@@ -1,7 +1,10 @@
 #include "gpu/context.h"
 
+#include "frame/resource_budget.h"
+
 #include <cstdio>
 #include <cstdlib>
+#include <algorithm>
 #include <cstring>
 #include <string_view>
 #include <vector>
@@ -114,6 +117,32 @@ bool layerAvailable(const char* name) {
     for (const auto& l : layers)
         if (std::strcmp(l.layerName, name) == 0) return true;
     return false;
+}
+
+// The largest device-local heap: VK_EXT_memory_budget's heapBudget where the device has the
+// extension (it accounts for other processes), else 90 % of the heap's size. The environment
+// variable MELDRT_DEVICE_MEMORY_LIMIT_MB lowers it (tests use it to reach the budget cheaply).
+uint64_t queryDeviceBudget(VkPhysicalDevice pd, const VkPhysicalDeviceMemoryProperties& mem) {
+    VkPhysicalDeviceMemoryBudgetPropertiesEXT budget{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MEMORY_BUDGET_PROPERTIES_EXT};
+    bool hasBudget = hasExtension(deviceExtensions(pd), VK_EXT_MEMORY_BUDGET_EXTENSION_NAME);
+    if (hasBudget) {
+        VkPhysicalDeviceMemoryProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MEMORY_PROPERTIES_2, &budget};
+        vkGetPhysicalDeviceMemoryProperties2(pd, &p2);
+    }
+    uint64_t best = 0;
+    for (uint32_t h = 0; h < mem.memoryHeapCount; ++h) {
+        if (!(mem.memoryHeaps[h].flags & VK_MEMORY_HEAP_DEVICE_LOCAL_BIT)) continue;
+        uint64_t bytes = hasBudget && budget.heapBudget[h] > 0 ? budget.heapBudget[h] : mem.memoryHeaps[h].size / 10 * 9;
+        best = std::max(best, bytes);
+    }
+    if (const char* env = std::getenv("MELDRT_DEVICE_MEMORY_LIMIT_MB")) {
+        char* end = nullptr;
+        unsigned long long mb = std::strtoull(env, &end, 10);
+        if (!end || *end != '\0' || mb == 0 || mb >= (1ull << 40))
+            throw InputError("MELDRT_DEVICE_MEMORY_LIMIT_MB", "", "must be a positive integer (MiB), got \"" + std::string(env) + "\"");
+        best = best ? std::min<uint64_t>(best, uint64_t(mb) << 20) : uint64_t(mb) << 20;
+    }
+    return best;
 }
 
 } // namespace
@@ -261,6 +290,10 @@ void Context::pickPhysicalDevice(BackendKind requested) {
     report_.driverName = driver.driverName;
     report_.driverInfo = driver.driverInfo;
     vkGetPhysicalDeviceMemoryProperties(physicalDevice_, &memoryProperties_);
+    deviceIsHost_ = best.props.deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU;
+    deviceBudget_ = queryDeviceBudget(physicalDevice_, memoryProperties_);
+    // A CPU device's heap is this machine's RAM, which the host-memory limit already governs.
+    if (deviceIsHost_) deviceBudget_ = std::min(deviceBudget_ ? deviceBudget_ : ~uint64_t(0), hostMemoryLimit());
 }
 
 void Context::createDevice() {
@@ -378,7 +411,23 @@ std::string vkResultName(VkResult r) {
     }
 }
 
+void Context::reserveDeviceMemory(uint64_t bytes, const char* what) const {
+    uint64_t live = 0;
+    for (uint64_t b : memoryStats_.bytes) live += b;
+    if (deviceBudget_ && live + bytes > deviceBudget_)
+        throw ResourceError("", "resources",
+                            std::string("allocating ") + formatBytes(bytes) + " of " + what + " would bring device memory to " +
+                                formatBytes(live + bytes) + ", more than the device-memory budget of " +
+                                formatBytes(deviceBudget_));
+}
+
 void throwVkError(VkResult result, const char* call, const char* file, int line) {
+    // Out-of-memory is the scene's size meeting this device, not a bug: exit 2 like a budget.
+    if (result == VK_ERROR_OUT_OF_DEVICE_MEMORY || result == VK_ERROR_OUT_OF_HOST_MEMORY ||
+        result == VK_ERROR_OUT_OF_POOL_MEMORY)
+        throw ResourceError("", "resources",
+                            std::string("the device ran out of memory: ") + call + " returned " + vkResultName(result) +
+                                "; the scene needs more memory than this device has");
     throw Error(std::string("Vulkan call failed: ") + call + " returned " + vkResultName(result) + " (" + file +
                 ":" + std::to_string(line) + ")");
 }

@@ -69,6 +69,14 @@ public:
 
     uint32_t memoryTypeIndex(uint32_t typeBits, VkMemoryPropertyFlags flags) const;
     MemoryStats& memoryStats() { return memoryStats_; }
+    const MemoryStats& memoryStats() const { return memoryStats_; }
+    // Device memory this run may allocate (see queryDeviceBudget in context.cpp); 0: unknown.
+    uint64_t deviceMemoryBudget() const { return deviceBudget_; }
+    // A CPU device (lavapipe): its "device" memory is host memory.
+    bool deviceIsHost() const { return deviceIsHost_; }
+    // Throws ResourceError when `bytes` more would take the live tagged allocations past the
+    // budget; every Buffer and acceleration structure asks before it allocates.
+    void reserveDeviceMemory(uint64_t bytes, const char* what) const;
 
     // Records commands with `record`, submits them and waits for completion.
     void submitAndWait(const std::function<void(VkCommandBuffer)>& record);
@@ -108,6 +116,8 @@ private:
     float timestampPeriodNs_ = 1.0f;
     DeviceReport report_;
     MemoryStats memoryStats_;
+    uint64_t deviceBudget_ = 0;
+    bool deviceIsHost_ = false;
     std::atomic<uint32_t> validationMessages_{0};
 };
 

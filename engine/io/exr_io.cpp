@@ -143,6 +143,7 @@ AovImage readExrUnchecked(const fs::path& file) {
 void writeFileAtomically(const fs::path& file, const std::function<void(const fs::path&)>& write) {
     requireOutputDirectory(file);
     const fs::path temp = temporaryPathFor(file);
+    TemporaryFileRegistration removedOnInterrupt(temp);
     try {
         write(temp);
         syncFileToDisk(temp);

@@ -9,6 +9,7 @@
 #include "shared/bindings.h"
 
 #include <chrono>
+#include <new>
 
 namespace meldrt {
 
@@ -363,10 +364,50 @@ struct Renderer::Impl {
     }
 };
 
-Renderer::Renderer(Context& ctx, const Scene& scene) : impl_(std::make_unique<Impl>(ctx, scene)) {}
+namespace {
+// Resource failures deep inside get the scene's file; a host allocation failure that the
+// budgets did not foresee becomes the same clean error instead of std::bad_alloc.
+template <class F> auto withResourceErrors(const Scene& scene, F&& f) {
+    try {
+        return f();
+    } catch (const ResourceError& e) {
+        throw e.withSceneFile(scene.file.string());
+    } catch (const std::bad_alloc&) {
+        throw ResourceError(scene.file.string(), "resources", "out of host memory (an allocation failed); the scene needs "
+                                                              "more memory than this machine has");
+    }
+}
+} // namespace
+
+ResourceRequest resourceRequest(const Context& ctx, const std::vector<FrameDesc>& frames) {
+    ResourceRequest r;
+    r.rt = ctx.backend() == BackendKind::RayTracing;
+    r.images = uint32_t(frames.size());
+    for (const FrameDesc& f : frames) {
+        r.pipelines.push_back(f.pipeline);
+        r.fineGrids |= needsFineGrids(f);
+        r.width = std::max(r.width, f.width);
+        r.height = std::max(r.height, f.height);
+    }
+    return r;
+}
+
+void checkRenderResources(const Context& ctx, const Scene& scene, const std::vector<FrameDesc>& frames) {
+    ResourceLimits limits;
+    limits.deviceBytes = ctx.deviceMemoryBudget();
+    limits.deviceIsHost = ctx.deviceIsHost();
+    withResourceErrors(scene, [&] { checkResources(scene, resourceRequest(ctx, frames), limits); });
+}
+
+Renderer::Renderer(Context& ctx, const Scene& scene)
+    : impl_(withResourceErrors(scene, [&] { return std::make_unique<Impl>(ctx, scene); })) {}
 Renderer::~Renderer() = default;
 
 void Renderer::renderFrame(const FrameDesc& desc) {
+    withResourceErrors(impl_->scene, [&] { renderFrameImpl(desc); });
+}
+
+void Renderer::renderFrameImpl(const FrameDesc& desc) {
     auto start = std::chrono::steady_clock::now();
     Impl& m = *impl_;
     m.uploadSdfData({needsCoarseGrids(desc), needsFineGrids(desc)});

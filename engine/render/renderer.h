@@ -3,6 +3,7 @@
 #pragma once
 
 #include "frame/frame_setup.h"
+#include "frame/resource_budget.h"
 #include "gpu/context.h"
 #include "io/aov_image.h"
 #include "scene/scene.h"
@@ -35,6 +36,14 @@ struct BrickSnapshot {
     std::vector<uint32_t> active;      // every slot's active word
 };
 
+// The budget request for rendering these frames on ctx (every pipeline they use, the largest size).
+ResourceRequest resourceRequest(const Context& ctx, const std::vector<FrameDesc>& frames);
+
+// Checks what rendering `frames` of `scene` will need (frame/resource_budget.h) against the host
+// limit and ctx's device budget, before anything large is allocated. Throws ResourceError
+// (an InputError: exit 2) naming the scene file, the field and both sizes.
+void checkRenderResources(const Context& ctx, const Scene& scene, const std::vector<FrameDesc>& frames);
+
 class Renderer {
 public:
     Renderer(Context& ctx, const Scene& scene);
@@ -56,6 +65,7 @@ public:
     const MemoryStats& memory() const;
 
 private:
+    void renderFrameImpl(const FrameDesc& desc);
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };

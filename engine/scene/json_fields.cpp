@@ -97,7 +97,28 @@ std::string quoteKeys(std::initializer_list<std::string_view> keys) {
 
 } // namespace
 
+void checkJsonNesting(std::string_view text, int maxDepth, const std::string& file) {
+    int depth = 0;
+    bool inString = false, escaped = false;
+    for (char c : text) {
+        if (inString) {
+            if (escaped) escaped = false;
+            else if (c == '\\') escaped = true;
+            else if (c == '"') inString = false;
+        } else if (c == '"') {
+            inString = true;
+        } else if (c == '{' || c == '[') {
+            if (++depth > maxDepth)
+                throw InputError(file, "", "JSON is nested deeper than " + std::to_string(maxDepth) + " levels");
+        } else if (c == '}' || c == ']') {
+            --depth;
+        }
+    }
+}
+
 Json parseJsonText(const std::string& text, const std::string& file) {
+    // The location tracker keeps a path per open level, so depth must be bounded before parsing.
+    checkJsonNesting(text, kMaxSceneJsonDepth, file);
     LocationTracker tracker(file);
     Json::parser_callback_t callback = [&tracker](int, Json::parse_event_t event, Json& parsed) {
         return tracker.onEvent(event, parsed);
@@ -119,12 +140,20 @@ Json readJsonFile(const std::filesystem::path& file) {
     std::error_code ec;
     // A directory opens fine as a stream on Linux and only fails on read; say what it is.
     if (std::filesystem::is_directory(file, ec)) throw InputError(name, "", "cannot open file: it is a directory");
+    // Only regular files: a FIFO or /dev/zero would block or never end.
+    if (std::filesystem::exists(file, ec) && !std::filesystem::is_regular_file(file, ec))
+        throw InputError(name, "", "cannot open file: not a regular file");
     std::ifstream in(file, std::ios::binary);
     if (!in) throw InputError(name, "", "cannot open file");
-    std::ostringstream text;
-    text << in.rdbuf();
-    if (in.bad()) throw InputError(name, "", "cannot read file");
-    return parseJsonText(text.str(), name);
+    const uintmax_t size = std::filesystem::file_size(file, ec);
+    if (ec) throw InputError(name, "", "cannot read its size");
+    if (size > kMaxSceneFileBytes)
+        throw InputError(name, "", "file is " + std::to_string(size) + " bytes, larger than the limit of " +
+                                       std::to_string(kMaxSceneFileBytes) + " bytes (64 MiB)");
+    std::string text(static_cast<size_t>(size), '\0');
+    in.read(text.data(), static_cast<std::streamsize>(size));
+    if (in.bad() || static_cast<uintmax_t>(in.gcount()) != size) throw InputError(name, "", "cannot read file");
+    return parseJsonText(text, name);
 }
 
 std::string childPath(const std::string& parent, std::string_view key) {

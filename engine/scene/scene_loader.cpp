@@ -27,6 +27,9 @@ constexpr float kMinUpViewSine = 1e-3f;
 constexpr int64_t kMaxImageSize = 16384;
 constexpr int64_t kMinSdfResolution = 8;
 constexpr int64_t kMaxSdfResolution = 512;
+constexpr float kMinInstanceScale = 1e-4f;
+constexpr float kMaxInstanceScale = 1e4f;
+constexpr float kMaxCoordinate = 1e6f;
 
 // ---- value constraints shared by several sections ----
 
@@ -257,7 +260,14 @@ private:
         if (auto s = inst.find("scale")) {
             if (s->json().is_array()) s->fail("scale must be a single number: only uniform scale is supported");
             i.scale = positiveNumber(*s);
+            // Object-space epsilons and blend paddings (radius / scale) break down far from 1.
+            if (i.scale < kMinInstanceScale || i.scale > kMaxInstanceScale)
+                s->fail("must be within [" + formatNumber(kMinInstanceScale) + ", " + formatNumber(kMaxInstanceScale) +
+                        "] (float precision of the object transforms), got " + formatNumber(i.scale));
         }
+        if (glm::any(glm::greaterThan(glm::abs(i.position), glm::vec3(kMaxCoordinate))))
+            inst.require("position").fail("every coordinate must be within +-" + formatNumber(kMaxCoordinate) +
+                                           " (float precision), got " + formatNumber(std::max({std::fabs(i.position.x), std::fabs(i.position.y), std::fabs(i.position.z)})));
         if (auto a = inst.find("animation")) i.animation = parseAnimation(*a);
         return i;
     }

@@ -1,0 +1,67 @@
+// Resource budgets: what a scene will need (host memory, device memory, field samples to build,
+// overlapping instances per ray) for the pipelines a run renders, computed from the scene alone
+// before anything large is allocated, and checked against this machine's limits. A scene over a
+// budget is an input error (exit 2) that names the quantity, the field and both sizes, never a
+// std::bad_alloc or a Vulkan out-of-memory error half-way through.
+#pragma once
+
+#include "scene/scene.h"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace meldrt {
+
+// Limits a run must stay within. deviceBytes comes from the Vulkan device (Context); the other
+// defaults hold on every machine.
+struct ResourceLimits {
+    uint64_t hostBytes = 0;            // 0: hostMemoryLimit()
+    uint64_t deviceBytes = 0;          // 0: no device check (CPU-only callers)
+    bool deviceIsHost = false;         // a CPU device (lavapipe): device memory is host memory too
+    uint64_t buildSamples = 1ull << 28; // field evaluations to build Hybrid-B brick lattices
+    uint32_t maxOverlap = 64;          // hybrid instances whose padded boxes hold one instance's centre
+    uint32_t maxLatticeBricksPerAxis = 1023; // GpuBrick::coord has 10 bits per axis
+};
+
+// 3/4 of physical memory, or MELDRT_HOST_MEMORY_LIMIT_MB when set (a positive integer).
+uint64_t hostMemoryLimit();
+
+// What a run renders: every pipeline it will use (a --pass all run uses several), one image size.
+struct ResourceRequest {
+    std::vector<PipelineKind> pipelines;
+    bool fineGrids = false; // the SDF-only baseline's 256^3 grids are needed
+    uint32_t width = 0, height = 0;
+    uint32_t images = 1;    // frames held at once on the host (a contact sheet holds all)
+    bool rt = false;        // ray-tracing backend: acceleration structures on the device
+};
+
+// One line of the estimate.
+struct ResourceItem {
+    std::string quantity;   // "SDF grids", "Hybrid-B brick lattices", ...
+    std::string field;      // the scene field that controls it, for the message
+    std::string detail;     // what the size comes from ("3 grids of 256^3 floats")
+    uint64_t hostBytes = 0;
+    uint64_t deviceBytes = 0;
+    uint64_t samples = 0;   // field evaluations to build it
+};
+
+struct ResourceEstimate {
+    std::vector<ResourceItem> items;
+    uint64_t hostBytes() const;
+    uint64_t deviceBytes() const;
+    uint64_t samples() const;
+};
+
+// Throws ResourceError (exit 2, naming field and sizes) for parameters no budget can hold: a
+// Hybrid-B lattice past maxLatticeBricksPerAxis, too many stacked hybrid instances.
+ResourceEstimate estimateResources(const Scene& scene, const ResourceRequest& request, const ResourceLimits& limits);
+
+// Throws ResourceError naming the quantity over budget (the largest contributor), both sizes
+// and the field that controls it.
+void checkResources(const Scene& scene, const ResourceRequest& request, const ResourceLimits& limits);
+
+// "1.5 GiB", "340 MiB", "12 KiB", "17 B"
+std::string formatBytes(uint64_t bytes);
+
+} // namespace meldrt
