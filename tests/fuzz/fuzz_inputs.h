@@ -114,45 +114,48 @@ inline std::filesystem::path writeInput(const char* name, const uint8_t* data, s
     return path;
 }
 
-// Runs one load; meldrt::Error (the documented failure) counts as handled.
-template <typename Fn> bool handled(Fn fn) {
+// Runs one load; meldrt::Error (the documented failure) counts as handled, its what() goes to
+// *error when given.
+template <typename Fn> bool handled(Fn fn, std::string* error) {
     try {
         fn();
         return true;
-    } catch (const meldrt::Error&) {
+    } catch (const meldrt::Error& e) {
+        if (error) *error = e.what();
         return false;
     }
 }
 
 } // namespace detail
 
-// Each returns true when the input loaded, false when it was rejected with meldrt::Error.
-inline bool replayScene(const uint8_t* data, size_t size) {
+// Each returns true when the input loaded, false when it was rejected with meldrt::Error (whose
+// message goes to *error when given).
+inline bool replayScene(const uint8_t* data, size_t size, std::string* error = nullptr) {
     const auto path = detail::writeInput("scene.json", data, size);
-    return detail::handled([&] { (void)loadScene(path); });
+    return detail::handled([&] { (void)loadScene(path); }, error);
 }
 
 // Inputs starting with the GLB magic are written as .glb, everything else as .gltf.
-inline bool replayGltf(const uint8_t* data, size_t size) {
+inline bool replayGltf(const uint8_t* data, size_t size, std::string* error = nullptr) {
     const bool glb = size >= 4 && std::memcmp(data, "glTF", 4) == 0;
     const auto path = detail::writeInput(glb ? "input.glb" : "input.gltf", data, size);
     return detail::handled([&] {
         Mesh mesh = loadGltfMesh(path);
         normaliseToModelCube(mesh, path.string());
-    });
+    }, error);
 }
 
-inline bool replayExr(const uint8_t* data, size_t size) {
+inline bool replayExr(const uint8_t* data, size_t size, std::string* error = nullptr) {
     const auto path = detail::writeInput("input.exr", data, size);
-    return detail::handled([&] { (void)readExr(path); });
+    return detail::handled([&] { (void)readExr(path); }, error);
 }
 
-inline bool replayPng(const uint8_t* data, size_t size) {
+inline bool replayPng(const uint8_t* data, size_t size, std::string* error = nullptr) {
     const auto path = detail::writeInput("input.png", data, size);
     return detail::handled([&] {
         uint32_t w = 0, h = 0;
         (void)readPngRgb8(path, w, h);
-    });
+    }, error);
 }
 
 } // namespace meldrt::fuzz
