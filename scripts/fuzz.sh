@@ -16,6 +16,7 @@
 #   MELDRT_FUZZ_WORK      scratch folder (default build-fuzz/fuzz-run); it is wiped first unless
 #   MELDRT_FUZZ_KEEP=1    which keeps (and grows) each target's scratch corpus between runs
 #   MELDRT_FUZZ_JOBS      build parallelism (default 2)
+#   MELDRT_FUZZ_BUILD     build folder (default build-fuzz)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -27,7 +28,7 @@ TARGETS=("$@")
 RSS_MB=${MELDRT_FUZZ_RSS_MB:-2048}
 TIMEOUT=${MELDRT_FUZZ_TIMEOUT:-10}
 PARALLEL=${MELDRT_FUZZ_PARALLEL:-1}
-BUILD=$ROOT/build-fuzz
+BUILD=${MELDRT_FUZZ_BUILD:-$ROOT/build-fuzz}
 WORK=${MELDRT_FUZZ_WORK:-$BUILD/fuzz-run}
 case "$SECONDS_PER_TARGET" in ''|*[!0-9]*) echo "fuzz.sh: SECONDS must be a positive integer" >&2; exit 2 ;; esac
 

@@ -12,3 +12,8 @@ ctest --preset default
 cmake --preset asan
 cmake --build --preset asan
 ctest --preset asan
+
+# Fuzzing (docs/fuzzing.md): each libFuzzer target for a short fixed time, two at a time, from
+# the committed seeds; any crash, leak, hang or huge allocation fails the suite. Ends with the
+# line "fuzz: N passed, M failed".
+MELDRT_FUZZ_SECONDS=${MELDRT_FUZZ_SECONDS:-20} MELDRT_FUZZ_PARALLEL=${MELDRT_FUZZ_PARALLEL:-2} bash scripts/fuzz.sh

@@ -1,17 +1,17 @@
 # libFuzzer targets (MELDRT_FUZZ=ON, clang, CPU-only): see docs/fuzzing.md and scripts/fuzz.sh.
 #
 # The targets only need the loaders, so they link a library of their own built from engine/core,
-# engine/scene and engine/io (the parts of meldrt_cpu they exercise) instead of all of meldrt_cpu:
-# that skips compiling the OpenVDB-heavy SDF code with the sanitizers, which keeps the CI build
-# short. The library gets coverage instrumentation without libFuzzer's main
-# (-fsanitize=fuzzer-no-link), the targets link libFuzzer (-fsanitize=fuzzer); both use ASan and
-# UBSan, and UB aborts (no recovery) so libFuzzer sees it as a crash.
+# engine/scene and the EXR/PNG readers of engine/io (the parts of meldrt_cpu they exercise)
+# instead of all of meldrt_cpu: that skips compiling the OpenVDB-heavy SDF code with the
+# sanitizers, which keeps the CI build short. The library gets coverage instrumentation without
+# libFuzzer's main (-fsanitize=fuzzer-no-link), the targets link libFuzzer (-fsanitize=fuzzer);
+# both use ASan and UBSan, and UB aborts (no recovery) so libFuzzer sees it as a crash.
 set(MELDRT_FUZZ_SANITIZERS address,undefined)
 set(MELDRT_FUZZ_COMMON_FLAGS -g -O1 -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
 
 file(GLOB MELDRT_FUZZ_LIB_SOURCES CONFIGURE_DEPENDS
-  ${PROJECT_SOURCE_DIR}/engine/core/*.cpp ${PROJECT_SOURCE_DIR}/engine/scene/*.cpp
-  ${PROJECT_SOURCE_DIR}/engine/io/*.cpp)
+  ${PROJECT_SOURCE_DIR}/engine/core/*.cpp ${PROJECT_SOURCE_DIR}/engine/scene/*.cpp)
+list(APPEND MELDRT_FUZZ_LIB_SOURCES ${PROJECT_SOURCE_DIR}/engine/io/exr_io.cpp ${PROJECT_SOURCE_DIR}/engine/io/png_io.cpp)
 # tinygltf is compiled here from its header (tinygltf_impl.cpp) instead of linking Debian's
 # uninstrumented libtinygltf.so; its stb_image comes from libstb as in Debian's build.
 find_path(MELDRT_STB_INCLUDE stb_image.h PATH_SUFFIXES stb REQUIRED)
