@@ -59,8 +59,9 @@ run_target() {
   local reg=$ROOT/tests/fuzz/regressions/$t
   if [ -d "$reg" ]; then
     for f in "$reg"/*; do
+      [ -f "$f" ] || continue
       local name; name=$(basename "$f")
-      case $name in KNOWN_OPEN|README*) continue ;; esac
+      case $name in KNOWN_OPEN|README*|*.expect) continue ;; esac
       if [ -f "$reg/KNOWN_OPEN" ] && grep -qx "$name" <(sed 's/#.*//; s/[[:space:]]*$//' "$reg/KNOWN_OPEN"); then continue; fi
       cp "$f" "$dir/corpus/regression-$name"
     done
@@ -90,7 +91,8 @@ for p in "${pids[@]}"; do wait "$p"; done
 
 passed=0 failed=0
 for t in "${TARGETS[@]}"; do
-  read -r status secs execs rc <"$WORK/$t/result"
+  status=fail secs=0 execs=0 rc=harness
+  [ -f "$WORK/$t/result" ] && read -r status secs execs rc <"$WORK/$t/result"
   if [ "$status" = pass ]; then
     passed=$((passed + 1))
     echo "fuzz.sh: fuzz_$t passed: $execs inputs in ${secs}s"
