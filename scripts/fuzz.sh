@@ -10,7 +10,9 @@
 #
 # Environment:
 #   MELDRT_FUZZ_SECONDS   seconds per target when SECONDS is not given (default 60)
-#   MELDRT_FUZZ_RSS_MB    libFuzzer -rss_limit_mb, also the malloc limit (default 2048)
+#   MELDRT_FUZZ_RSS_MB    libFuzzer -rss_limit_mb (default 2048)
+#   MELDRT_FUZZ_MALLOC_MB libFuzzer -malloc_limit_mb: one allocation above it is a finding
+#                         (default 1024; no legitimate allocation for these small inputs comes near)
 #   MELDRT_FUZZ_TIMEOUT   seconds one input may take (libFuzzer -timeout, default 10)
 #   MELDRT_FUZZ_PARALLEL  targets run at the same time, one core each (default 1)
 #   MELDRT_FUZZ_WORK      scratch folder (default build-fuzz/fuzz-run); it is wiped first unless
@@ -26,6 +28,7 @@ SECONDS_PER_TARGET=${1:-${MELDRT_FUZZ_SECONDS:-60}}
 TARGETS=("$@")
 [ ${#TARGETS[@]} -gt 0 ] || TARGETS=(scene gltf exr png)
 RSS_MB=${MELDRT_FUZZ_RSS_MB:-2048}
+MALLOC_MB=${MELDRT_FUZZ_MALLOC_MB:-1024}
 TIMEOUT=${MELDRT_FUZZ_TIMEOUT:-10}
 PARALLEL=${MELDRT_FUZZ_PARALLEL:-1}
 BUILD=${MELDRT_FUZZ_BUILD:-$ROOT/build-fuzz}
@@ -70,7 +73,7 @@ run_target() {
   start=$(date +%s)
   # The outer timeout only guards against a wedged process; libFuzzer stops itself.
   ( cd "$dir" && timeout -k 10 $((SECONDS_PER_TARGET + TIMEOUT + 120)) "$BUILD/fuzz/fuzz_$t" \
-      -max_total_time="$SECONDS_PER_TARGET" -rss_limit_mb="$RSS_MB" -malloc_limit_mb="$RSS_MB" \
+      -max_total_time="$SECONDS_PER_TARGET" -rss_limit_mb="$RSS_MB" -malloc_limit_mb="$MALLOC_MB" \
       -timeout="$TIMEOUT" -max_len="$(max_len "$t")" -dict="$ROOT/tests/fuzz/dict/$t.dict" \
       -artifact_prefix="$dir/artifacts/" -print_final_stats=1 corpus ) >"$dir/log" 2>&1 || rc=$?
   end=$(date +%s)

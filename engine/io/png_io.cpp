@@ -10,6 +10,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 
 namespace meldrt {
 namespace fs = std::filesystem;
@@ -70,6 +71,16 @@ std::vector<uint8_t> readPngRgb8(const fs::path& file, uint32_t& width, uint32_t
     if (uint64_t(image.width) * image.height > kMaxReadPixels) {
         png_image_free(&image);
         throw InputError(file.string(), "", "image too large");
+    }
+    // Deflate expands at most 1032:1 and a pixel takes at least 1 bit (8 per byte), so a file
+    // claiming more pixels than this cannot hold them: refuse it before allocating and clearing
+    // the output (a 70-byte header could otherwise claim 8192x8192 and cost 200 MB).
+    std::error_code ec;
+    const uintmax_t fileSize = fs::file_size(file, ec);
+    if (!ec && uint64_t(image.width) * image.height > uint64_t(fileSize) * 8 * 1032) {
+        png_image_free(&image);
+        throw InputError(file.string(), "", "file is too small to hold its " + std::to_string(image.width) + "x" +
+                                                std::to_string(image.height) + " pixels (truncated?)");
     }
     image.format = PNG_FORMAT_RGB;
     std::vector<uint8_t> rgb(PNG_IMAGE_SIZE(image), 0); // zero: alpha composites onto black
