@@ -36,3 +36,10 @@ if(NOT MELDRT_CPU_ONLY)
     "$<TARGET_FILE:meldrt>" "${CMAKE_CURRENT_BINARY_DIR}/bench-tmp")
   set_tests_properties("bench: quick report" PROPERTIES TIMEOUT 900 ENVIRONMENT "MELDRT_VALIDATION=1;${MELDRT_TEST_CACHE}")
 endif()
+
+if(NOT MELDRT_CPU_ONLY)
+  # Hostile inputs: memory and time caps per case, exit codes, messages, no partial outputs.
+  add_test(NAME "hostile: inputs, budgets, interrupts" COMMAND python3 "${CMAKE_CURRENT_SOURCE_DIR}/hostile/run_hostile.py"
+    "$<TARGET_FILE:meldrt>" "${PROJECT_SOURCE_DIR}" "${CMAKE_CURRENT_BINARY_DIR}/hostile-tmp")
+  set_tests_properties("hostile: inputs, budgets, interrupts" PROPERTIES TIMEOUT 900 ENVIRONMENT "${MELDRT_TEST_CACHE}")
+endif()

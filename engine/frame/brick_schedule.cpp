@@ -1,6 +1,7 @@
 #include "frame/brick_schedule.h"
 
 #include "core/error.h"
+#include "frame/resource_budget.h"
 #include "sdf/cpu_sdf_data.h"
 #include "shared/brick_layout.h"
 
@@ -36,7 +37,7 @@ void BrickScheduler::reset() {
     slotCount_ = 0;
 }
 
-BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate mode) {
+BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate mode, uint64_t slotLimit) {
     if (frame.entryInstance.size() != frame.entries.size()) throw Error("BrickScheduler: frame without entry instances");
     uint32_t op = frame.constants.blendOperator;
     float radius = frame.constants.blendRadius;
@@ -118,6 +119,12 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             plan.slotTable.push_back(bs.slot);
             ++plan.ownSlots;
         }
+        if (slotCount_ > slotLimit)
+            throw ResourceError("", "instances",
+                                "Hybrid-B needs more than " + std::to_string(slotLimit) + " brick slots (" +
+                                    formatBytes(slotLimit * gpu::BRICK_TEXELS * sizeof(glm::vec4)) + " of texels) by instance " +
+                                    std::to_string(i) + " of " + std::to_string(scene.instances.size()) +
+                                    ", more than the device-memory budget holds");
     }
     for (uint32_t e = 0; e < frame.entries.size(); ++e)
         if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL) {

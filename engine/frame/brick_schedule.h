@@ -36,7 +36,9 @@ public:
     explicit BrickScheduler(const BrickSetData& set) : set_(&set) {}
 
     // Plans one Hybrid-B frame and writes each procedural entry's brickSlotOffset.
-    BrickPlan plan(const Scene& scene, FrameData& frame, BrickUpdate mode);
+    // slotLimit: the most slots the caller can store (its memory budget); past it plan() stops
+    // at once with ResourceError instead of building states for every brick of every instance.
+    BrickPlan plan(const Scene& scene, FrameData& frame, BrickUpdate mode, uint64_t slotLimit = UINT64_MAX);
 
 private:
     static constexpr uint32_t kNoSlot = 0xFFFFFFFFu;

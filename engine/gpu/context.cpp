@@ -279,7 +279,10 @@ void Context::pickPhysicalDevice(BackendKind requested) {
                     : (best.rt && best.rayQuery ? BackendKind::RayTracing : BackendKind::Compute);
     timestampPeriodNs_ = best.props.limits.timestampPeriod;
 
-    VkPhysicalDeviceDriverProperties driver{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
+    // maxBufferSize (Vulkan 1.3): vkCreateBuffer fails past it, so the budget refuses it first.
+    VkPhysicalDeviceMaintenance4Properties m4{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MAINTENANCE_4_PROPERTIES};
+    bool hasM4 = best.props.apiVersion >= VK_API_VERSION_1_3;
+    VkPhysicalDeviceDriverProperties driver{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES, hasM4 ? &m4 : nullptr};
     VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2, &driver};
     if (best.rt) {
         asProperties_ = {VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_ACCELERATION_STRUCTURE_PROPERTIES_KHR, &driver};
@@ -291,6 +294,7 @@ void Context::pickPhysicalDevice(BackendKind requested) {
     report_.driverInfo = driver.driverInfo;
     vkGetPhysicalDeviceMemoryProperties(physicalDevice_, &memoryProperties_);
     deviceIsHost_ = best.props.deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU;
+    if (hasM4 && m4.maxBufferSize > 0) maxBuffer_ = m4.maxBufferSize;
     deviceBudget_ = queryDeviceBudget(physicalDevice_, memoryProperties_);
     // A CPU device's heap is this machine's RAM, which the host-memory limit already governs.
     if (deviceIsHost_) deviceBudget_ = std::min(deviceBudget_ ? deviceBudget_ : ~uint64_t(0), hostMemoryLimit());
@@ -414,6 +418,10 @@ std::string vkResultName(VkResult r) {
 void Context::reserveDeviceMemory(uint64_t bytes, const char* what) const {
     uint64_t live = 0;
     for (uint64_t b : memoryStats_.bytes) live += b;
+    if (bytes > maxBuffer_)
+        throw ResourceError("", "resources",
+                            std::string("one buffer of ") + formatBytes(bytes) + " of " + what +
+                                " is larger than the device allows (maxBufferSize " + formatBytes(maxBuffer_) + ")");
     if (deviceBudget_ && live + bytes > deviceBudget_)
         throw ResourceError("", "resources",
                             std::string("allocating ") + formatBytes(bytes) + " of " + what + " would bring device memory to " +

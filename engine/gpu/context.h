@@ -77,6 +77,10 @@ public:
     // Throws ResourceError when `bytes` more would take the live tagged allocations past the
     // budget; every Buffer and acceleration structure asks before it allocates.
     void reserveDeviceMemory(uint64_t bytes, const char* what) const;
+    // The largest buffer the device can create (maxBufferSize, Vulkan 1.3; unlimited where not
+    // reported); reserveDeviceMemory refuses larger ones. Note: buffers are bound whole, and
+    // lavapipe accepts ranges past its maxStorageBufferRange (128 MiB), which is not checked.
+    uint64_t maxBufferBytes() const { return maxBuffer_; }
 
     // Records commands with `record`, submits them and waits for completion.
     void submitAndWait(const std::function<void(VkCommandBuffer)>& record);
@@ -117,6 +121,7 @@ private:
     DeviceReport report_;
     MemoryStats memoryStats_;
     uint64_t deviceBudget_ = 0;
+    uint64_t maxBuffer_ = UINT64_MAX;
     bool deviceIsHost_ = false;
     std::atomic<uint32_t> validationMessages_{0};
 };

@@ -58,13 +58,23 @@ ShaderModule createShaderModule(Context& ctx, const std::vector<uint32_t>& spirv
     return {ctx.device(), module};
 }
 
-Pipeline createComputePipeline(Context& ctx, VkPipelineLayout layout, const std::vector<uint32_t>& spirv) {
+Pipeline createComputePipeline(Context& ctx, VkPipelineLayout layout, const std::vector<uint32_t>& spirv,
+                               const std::vector<uint32_t>& specialization) {
     ShaderModule module = createShaderModule(ctx, spirv);
+    std::vector<VkSpecializationMapEntry> entries;
+    for (uint32_t i = 0; i < specialization.size(); ++i)
+        entries.push_back({i, uint32_t(i * sizeof(uint32_t)), sizeof(uint32_t)});
+    VkSpecializationInfo spec{};
+    spec.mapEntryCount = uint32_t(entries.size());
+    spec.pMapEntries = entries.data();
+    spec.dataSize = specialization.size() * sizeof(uint32_t);
+    spec.pData = specialization.data();
     VkComputePipelineCreateInfo info{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
     info.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO};
     info.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
     info.stage.module = module.get();
     info.stage.pName = "main";
+    info.stage.pSpecializationInfo = specialization.empty() ? nullptr : &spec;
     info.layout = layout;
     VkPipeline pipeline;
     VK_CHECK(vkCreateComputePipelines(ctx.device(), VK_NULL_HANDLE, 1, &info, nullptr, &pipeline));

@@ -12,7 +12,9 @@ DescriptorSetLayout createSceneSetLayout(Context& ctx);
 PipelineLayout createScenePipelineLayout(Context& ctx, VkDescriptorSetLayout setLayout);
 ShaderModule createShaderModule(Context& ctx, const std::vector<uint32_t>& spirv);
 
-Pipeline createComputePipeline(Context& ctx, VkPipelineLayout layout, const std::vector<uint32_t>& spirv);
+// specialization[i] is the value of the shader's specialization constant with constant_id i (uint).
+Pipeline createComputePipeline(Context& ctx, VkPipelineLayout layout, const std::vector<uint32_t>& spirv,
+                               const std::vector<uint32_t>& specialization = {});
 
 // A ray-tracing pipeline with its shader binding table.
 struct RtPipeline {

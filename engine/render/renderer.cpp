@@ -8,6 +8,7 @@
 #include "shaders/meldrt_shaders.h"
 #include "shared/bindings.h"
 
+#include <array>
 #include <chrono>
 #include <new>
 
@@ -20,6 +21,8 @@ constexpr VkBufferUsageFlags kAsInput = VK_BUFFER_USAGE_ACCELERATION_STRUCTURE_B
 // instances honour the offset (found by swapping the two: see the commit message).
 constexpr uint32_t kProceduralHitGroup = 0;
 constexpr uint32_t kTriangleHitGroup = 1;
+// gpu::PIPELINE_* values: one specialised compute trace pipeline each.
+constexpr size_t kComputeTraceVariants = size_t(gpu::PIPELINE_HYBRID_B_SDF) + 1;
 
 // Timestamp query slots: a begin/end pair per timed pass.
 enum TimestampSlot : uint32_t { kTlasBegin, kTlasEnd, kBricksBegin, kBricksEnd, kTraceBegin, kTraceEnd, kSlotCount };
@@ -55,7 +58,9 @@ struct Renderer::Impl {
     PipelineLayout pipelineLayout;
     DescriptorPool pool;
     VkDescriptorSet set = VK_NULL_HANDLE;
-    Pipeline computePipeline, computeBrickPipeline; // sphere-tracing / Hybrid-B builds (resources.glsl)
+    // compute/trace.comp specialised per PIPELINE_* value (index), each created at its first frame:
+    // llvmpipe compiles a pipeline's shader at its first dispatch, so only the pipelines used pay.
+    std::array<Pipeline, kComputeTraceVariants> computePipelines;
     RtPipeline rtPipeline, rtBrickPipeline;
 
     QueryPool timestamps;
@@ -199,16 +204,12 @@ struct Renderer::Impl {
             rtPipeline = createRtPipeline(ctx, pipelineLayout.get(),
                 {&spirv::rt_raygen_rgen, {&spirv::rt_triangle_rmiss, &spirv::rt_shadow_rmiss},
                  &spirv::rt_triangle_rchit, &spirv::rt_sdf_rint, &spirv::rt_sdf_rchit});
-        } else {
-            computePipeline = createComputePipeline(ctx, pipelineLayout.get(), spirv::compute_trace_comp);
         }
         brickUpdatePipeline = createComputePipeline(ctx, pipelineLayout.get(), spirv::compute_brick_update_comp);
         if (rt) {
             rtBrickPipeline = createRtPipeline(ctx, pipelineLayout.get(),
                 {&spirv::rt_raygen_rgen, {&spirv::rt_triangle_rmiss, &spirv::rt_shadow_rmiss},
                  &spirv::rt_triangle_rchit, &spirv::rt_bricks_rint, &spirv::rt_sdf_rchit});
-        } else {
-            computeBrickPipeline = createComputePipeline(ctx, pipelineLayout.get(), spirv::compute_trace_bricks_comp);
         }
         VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, gpu::BINDING_COUNT},
                                         {VK_DESCRIPTOR_TYPE_ACCELERATION_STRUCTURE_KHR, 1}};
@@ -225,6 +226,15 @@ struct Renderer::Impl {
         VkDescriptorSetLayout l = setLayout.get();
         alloc.pSetLayouts = &l;
         VK_CHECK(vkAllocateDescriptorSets(ctx.device(), &alloc, &set));
+    }
+
+    // The compute trace pipeline of frames with FrameConstants::pipeline == kind (trace.comp with
+    // specialization constant 0 = kind), created the first time such a frame is traced.
+    VkPipeline computeTracePipeline(uint32_t kind) {
+        if (kind >= computePipelines.size()) throw Error("compute trace: unknown pipeline " + std::to_string(kind));
+        Pipeline& p = computePipelines[kind];
+        if (!p) p = createComputePipeline(ctx, pipelineLayout.get(), spirv::compute_trace_comp, {kind});
+        return p.get();
     }
 
     std::vector<TlasEntry> tlasEntries(const FrameData& frame) const {
@@ -328,6 +338,7 @@ struct Renderer::Impl {
 
     void trace(const gpu::FrameConstants& fc) {
         VkPipelineBindPoint bind = rt ? VK_PIPELINE_BIND_POINT_RAY_TRACING_KHR : VK_PIPELINE_BIND_POINT_COMPUTE;
+        VkPipeline tracePipeline = rt ? VK_NULL_HANDLE : computeTracePipeline(fc.pipeline);
         VkShaderStageFlags stages = rt ? VK_SHADER_STAGE_COMPUTE_BIT | VK_SHADER_STAGE_RAYGEN_BIT_KHR |
                                              VK_SHADER_STAGE_CLOSEST_HIT_BIT_KHR | VK_SHADER_STAGE_MISS_BIT_KHR |
                                              VK_SHADER_STAGE_INTERSECTION_BIT_KHR | VK_SHADER_STAGE_ANY_HIT_BIT_KHR
@@ -346,7 +357,7 @@ struct Renderer::Impl {
             }
             bool bricks = fc.pipeline == gpu::PIPELINE_HYBRID_B || fc.pipeline == gpu::PIPELINE_HYBRID_B_SDF;
             const RtPipeline& rtp = bricks ? rtBrickPipeline : rtPipeline;
-            vkCmdBindPipeline(cmd, bind, rt ? rtp.pipeline.get() : (bricks ? computeBrickPipeline : computePipeline).get());
+            vkCmdBindPipeline(cmd, bind, rt ? rtp.pipeline.get() : tracePipeline);
             vkCmdBindDescriptorSets(cmd, bind, pipelineLayout.get(), 0, 1, &set, 0, nullptr);
             vkCmdPushConstants(cmd, pipelineLayout.get(), stages, 0, sizeof(fc), &fc);
             if (rt)
@@ -417,7 +428,11 @@ void Renderer::renderFrameImpl(const FrameDesc& desc) {
     m.stats = FrameStats{};
     m.brickWorkGroups[0] = m.brickWorkGroups[1] = 0;
     if (bricks) {
-        BrickPlan plan = m.brickScheduler->plan(m.scene, frame, desc.brickUpdate);
+        // Slots the budget can hold, as one texel buffer within the largest storage range too.
+        uint64_t slotBytes = uint64_t(gpu::BRICK_TEXELS) * sizeof(glm::vec4);
+        uint64_t budget = m.ctx.deviceMemoryBudget() ? m.ctx.deviceMemoryBudget() : UINT64_MAX;
+        uint64_t slotLimit = std::min<uint64_t>(budget, m.ctx.maxBufferBytes()) / slotBytes;
+        BrickPlan plan = m.brickScheduler->plan(m.scene, frame, desc.brickUpdate, slotLimit);
         m.stats.bricksUpdated = uint32_t(plan.work.size());
         m.stats.bricksTotal = plan.bricksTotal;
         m.uploadBrickPlan(std::move(plan));

@@ -11,61 +11,6 @@ namespace meldrt {
 
 namespace {
 
-// Follows the parser through the document so that duplicate keys and overflowing numbers can
-// name their field: nlohmann reports the former not at all and the latter without a location.
-class LocationTracker {
-public:
-    explicit LocationTracker(const std::string& file) : file_(file) {}
-
-    bool onEvent(Json::parse_event_t event, const Json& parsed) {
-        switch (event) {
-        case Json::parse_event_t::object_start: push(false); break;
-        case Json::parse_event_t::array_start: push(true); break;
-        case Json::parse_event_t::object_end:
-        case Json::parse_event_t::array_end: stack_.pop_back(); break;
-        case Json::parse_event_t::key: onKey(parsed.get<std::string>()); break;
-        case Json::parse_event_t::value:
-            if (!stack_.empty() && stack_.back().isArray) ++stack_.back().count;
-            break;
-        }
-        return true; // keep every value
-    }
-
-    // Path of the value the parser is currently reading.
-    std::string currentPath() const {
-        if (stack_.empty()) return "";
-        const Frame& top = stack_.back();
-        return top.isArray ? indexPath(top.path, top.count) : childPath(top.path, top.lastKey);
-    }
-
-private:
-    struct Frame {
-        bool isArray = false;
-        std::string path;
-        size_t count = 0;      // arrays: elements started so far
-        std::string lastKey;   // objects: key of the value being read
-        std::set<std::string> keys;
-    };
-
-    void push(bool isArray) {
-        Frame frame;
-        frame.isArray = isArray;
-        frame.path = currentPath();
-        if (!stack_.empty() && stack_.back().isArray) ++stack_.back().count;
-        stack_.push_back(std::move(frame));
-    }
-
-    void onKey(const std::string& key) {
-        Frame& top = stack_.back();
-        top.lastKey = key;
-        // nlohmann silently keeps the last duplicate; a repeated key is almost always a mistake.
-        if (!top.keys.insert(key).second) throw InputError(file_, childPath(top.path, key), "duplicate key");
-    }
-
-    const std::string& file_;
-    std::vector<Frame> stack_;
-};
-
 // nlohmann messages start with "[json.exception.parse_error.101] parse error at line 1, column 4: ";
 // keep only the explanation, since we report the position ourselves.
 std::string stripNlohmannPrefix(const std::string& what) {
@@ -88,6 +33,72 @@ std::string positionOf(const std::string& text, size_t byte) {
     size_t column = byte >= lineStart ? byte - lineStart : 0;
     return "line " + std::to_string(line) + ", column " + std::to_string(column);
 }
+
+// Follows a SAX pass through the document so that duplicate keys and overflowing numbers can
+// name their field: nlohmann reports the former not at all and the latter without a location.
+// A SAX pass, not the DOM parser's callback: that callback rescans the parent array at every
+// object's end, which is quadratic in the number of instances.
+class LocationTracker {
+public:
+    LocationTracker(const std::string& file, const std::string& text) : file_(file), text_(text) {}
+
+    bool null() { return value(); }
+    bool boolean(bool) { return value(); }
+    bool number_integer(Json::number_integer_t) { return value(); }
+    bool number_unsigned(Json::number_unsigned_t) { return value(); }
+    bool number_float(Json::number_float_t, const Json::string_t&) { return value(); }
+    bool string(Json::string_t&) { return value(); }
+    bool binary(Json::binary_t&) { return value(); }
+    bool start_object(std::size_t) { push(false); return true; }
+    bool start_array(std::size_t) { push(true); return true; }
+    bool end_object() { stack_.pop_back(); return true; }
+    bool end_array() { stack_.pop_back(); return true; }
+    bool key(Json::string_t& key) {
+        Frame& top = stack_.back();
+        top.lastKey = key;
+        // nlohmann silently keeps the last duplicate; a repeated key is almost always a mistake.
+        if (!top.keys.insert(key).second) throw InputError(file_, childPath(top.path, key), "duplicate key");
+        return true;
+    }
+    bool parse_error(std::size_t byte, const std::string&, const nlohmann::detail::exception& e) {
+        // Out-of-range (406) is a number such as 1e999 that overflows a double: name its field.
+        if (e.id == 406) throw InputError(file_, currentPath(), "invalid JSON: " + stripNlohmannPrefix(e.what()));
+        throw InputError(file_, "", "invalid JSON at " + positionOf(text_, byte) + ": " + stripNlohmannPrefix(e.what()));
+    }
+
+private:
+    struct Frame {
+        bool isArray = false;
+        std::string path;
+        size_t count = 0;      // arrays: elements started so far
+        std::string lastKey;   // objects: key of the value being read
+        std::set<std::string> keys;
+    };
+
+    bool value() {
+        if (!stack_.empty() && stack_.back().isArray) ++stack_.back().count;
+        return true;
+    }
+
+    // Path of the value the parser is currently reading.
+    std::string currentPath() const {
+        if (stack_.empty()) return "";
+        const Frame& top = stack_.back();
+        return top.isArray ? indexPath(top.path, top.count) : childPath(top.path, top.lastKey);
+    }
+
+    void push(bool isArray) {
+        Frame frame;
+        frame.isArray = isArray;
+        frame.path = currentPath();
+        if (!stack_.empty() && stack_.back().isArray) ++stack_.back().count;
+        stack_.push_back(std::move(frame));
+    }
+
+    const std::string& file_;
+    const std::string& text_;
+    std::vector<Frame> stack_;
+};
 
 std::string quoteKeys(std::initializer_list<std::string_view> keys) {
     std::string out;
@@ -119,18 +130,11 @@ void checkJsonNesting(std::string_view text, int maxDepth, const std::string& fi
 Json parseJsonText(const std::string& text, const std::string& file) {
     // The location tracker keeps a path per open level, so depth must be bounded before parsing.
     checkJsonNesting(text, kMaxSceneJsonDepth, file);
-    LocationTracker tracker(file);
-    Json::parser_callback_t callback = [&tracker](int, Json::parse_event_t event, Json& parsed) {
-        return tracker.onEvent(event, parsed);
-    };
+    LocationTracker tracker(file, text);
+    Json::sax_parse(text, &tracker, Json::input_format_t::json, /*strict=*/true, /*ignore_comments=*/false);
     try {
-        return Json::parse(text, callback, /*allow_exceptions=*/true, /*ignore_comments=*/false);
-    } catch (const Json::parse_error& e) {
-        throw InputError(file, "", "invalid JSON at " + positionOf(text, e.byte) + ": " + stripNlohmannPrefix(e.what()));
-    } catch (const Json::out_of_range& e) {
-        // Raised for numbers such as 1e999 that overflow a double.
-        throw InputError(file, tracker.currentPath(), "invalid JSON: " + stripNlohmannPrefix(e.what()));
-    } catch (const Json::exception& e) {
+        return Json::parse(text, nullptr, /*allow_exceptions=*/true, /*ignore_comments=*/false);
+    } catch (const Json::exception& e) { // the SAX pass has reported every syntax error already
         throw InputError(file, "", std::string("invalid JSON: ") + stripNlohmannPrefix(e.what()));
     }
 }
