@@ -8,6 +8,7 @@
 #include <catch2/catch_test_macros.hpp>
 #include <nlohmann/json.hpp>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -308,7 +309,57 @@ TEST_CASE("out-of-range values are named", "[scene]") {
         {"period_zero", [](Json& s) { instance0Animation(s)["period_s"] = 0; }, "instances[0].animation.period_s", "must be > 0"},
         {"axis_zero", [](Json& s) { instance0Animation(s)["axis"] = {0, 0, 0}; }, "instances[0].animation.axis", "non-zero"},
         {"float_overflow", [](Json& s) { s["instances"][1]["scale"] = 1e300; }, "instances[1].scale", "out of range"},
+        {"scale_tiny", [](Json& s) { s["instances"][1]["scale"] = 1e-7; }, "instances[1].scale", "must be within [0.0001, 10000]"},
+        {"scale_huge", [](Json& s) { s["instances"][1]["scale"] = 2e4; }, "instances[1].scale", "must be within [0.0001, 10000]"},
+        {"position_far", [](Json& s) { s["instances"][0]["position"] = {0, -2e6, 0}; }, "instances[0].position", "within +-1e+06"},
     });
+}
+
+TEST_CASE("scale and position limits are inclusive", "[scene]") {
+    Json scene = baseScene();
+    scene["instances"][0]["scale"] = 1e-4;
+    scene["instances"][1]["scale"] = 1e4;
+    scene["instances"][1]["position"] = {1e6, -1e6, 0};
+    Scene s = loadScene(writeScene("limits_inclusive", scene));
+    CHECK(s.instances[0].scale == Approx(1e-4f));
+    CHECK(s.instances[1].scale == Approx(1e4f));
+}
+
+TEST_CASE("scene files are bounded before parsing: nesting depth and size", "[scene]") {
+    // 64 levels parse (and fail later on the unknown key); 65 are refused before any parser runs.
+    std::string ok = "{\"x\": " + std::string(63, '[') + std::string(63, ']') + "}";
+    requireInputError(writeFile("depth64.json", ok), "x", "unknown key");
+    std::string deep = "{\"x\": " + std::string(64, '[') + std::string(64, ']') + "}";
+    requireInputError(writeFile("depth65.json", deep), "", "nested deeper than 64 levels");
+    // Brackets inside strings are text, not nesting.
+    requireInputError(writeFile("depth_string.json", "{\"x\": \"" + std::string(1000, '[') + "\"}"), "x", "unknown key");
+    // A deep document is refused in linear time and memory (it once took 24 GB).
+    requireInputError(writeFile("depth_huge.json", std::string(200000, '[')), "", "nested deeper");
+    std::string big = baseScene().dump();
+    big.insert(1, size_t(64) << 20, ' ');
+    requireInputError(writeFile("big.json", big), "", "larger than the limit of 67108864 bytes");
+    std::error_code ec;
+    fs::remove(tmpDir() / "big.json", ec);
+}
+
+TEST_CASE("a scene path that is not a regular file is refused without reading", "[scene]") {
+    fs::path fifo = tmpDir() / "fifo.json";
+    fs::remove(fifo);
+    std::string cmd = "mkfifo '" + fifo.string() + "'";
+    REQUIRE(std::system(cmd.c_str()) == 0);
+    requireInputError(fifo, "", "not a regular file"); // would block forever if it were opened
+    fs::remove(fifo);
+}
+
+TEST_CASE("many instances load in linear time", "[scene]") {
+    // The DOM parser's callback rescanned the instance array at each object's end (quadratic).
+    Json scene = baseScene();
+    Json instances = Json::array();
+    for (int i = 0; i < 200000; ++i) instances.push_back({{"object", "ball"}, {"position", {i % 450, 0, i / 450}}});
+    scene["instances"] = instances;
+    Scene s = loadScene(writeScene("many_instances", scene));
+    CHECK(s.instances.size() == 200000);
+    CHECK(s.instances[199999].position.z == Approx(199999 / 450));
 }
 
 TEST_CASE("bad enum values and references are named", "[scene]") {
