@@ -48,7 +48,7 @@ target_link_libraries(meldrt_cpu PUBLIC glm::glm nlohmann_json::nlohmann_json Ti
 
 if(NOT MELDRT_CPU_ONLY)
   find_package(Vulkan REQUIRED COMPONENTS glslangValidator)
-  include(cmake/Shaders.cmake)
+  include(third_party/cmake/Shaders.cmake)
   file(GLOB_RECURSE MELDRT_SHADER_SOURCES CONFIGURE_DEPENDS
     shaders_glsl/rt/*.rgen shaders_glsl/rt/*.rchit shaders_glsl/rt/*.rmiss shaders_glsl/rt/*.rint
     shaders_glsl/rt/*.rahit shaders_glsl/compute/*.comp)
