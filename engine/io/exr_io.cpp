@@ -125,7 +125,12 @@ struct HeaderReader {
     const std::string& bytes; // the file's first min(size, kMaxHeaderBytes) bytes
     size_t pos = 0;
 
-    [[noreturn]] void fail(const std::string& field, const std::string& message) const { throwInput(file, field, message); }
+    // Fields name attributes and channels read from the file: non-printable bytes become '?'.
+    [[noreturn]] void fail(std::string field, const std::string& message) const {
+        for (char& c : field)
+            if (c < 0x20 || c > 0x7e) c = '?';
+        throwInput(file, field, message);
+    }
     void need(size_t n, const std::string& what) const {
         if (bytes.size() - pos < n) fail("", what + " runs past the end of the file (truncated?)");
     }
@@ -167,11 +172,25 @@ int linesPerChunk(int compression) {
     }
 }
 
-void readChannelList(HeaderReader& r, size_t end, size_t nameLimit, ExrLayout& layout) {
+// Value sizes of OpenEXR 3.1's fixed-size attribute types; -1 for the others (chlist, preview,
+// string, stringvector, floatvector, and unknown types, which OpenEXR keeps as opaque bytes).
+int32_t fixedAttributeSize(const std::string& type) {
+    static const std::pair<const char*, int32_t> kSizes[] = {
+        {"box2i", 16}, {"box2f", 16}, {"chromaticities", 32}, {"compression", 1}, {"deepImageState", 1},
+        {"double", 8}, {"envmap", 1}, {"float", 4}, {"int", 4}, {"keycode", 28}, {"lineOrder", 1},
+        {"m33f", 36}, {"m33d", 72}, {"m44f", 64}, {"m44d", 128}, {"rational", 8}, {"tiledesc", 9},
+        {"timecode", 8}, {"v2i", 8}, {"v2f", 8}, {"v2d", 16}, {"v3i", 12}, {"v3f", 12}, {"v3d", 24}};
+    for (const auto& [name, size] : kSizes)
+        if (type == name) return size;
+    return -1;
+}
+
+// Channel names may be 255 characters in any file (OpenEXR's Name::SIZE - 1).
+void readChannelList(HeaderReader& r, size_t end, const std::string& attribute, ExrLayout& layout) {
     size_t count = 0;
     while (true) {
-        if (r.pos >= end) r.fail("channels", "channel list is not terminated");
-        const std::string name = r.cstring(nameLimit, "channel name");
+        if (r.pos >= end) r.fail(attribute, "channel list is not terminated");
+        const std::string name = r.cstring(255, "channel name");
         if (name.empty()) break;
         const std::string f = "channel " + name;
         const int32_t type = r.i32("channel list");
@@ -180,10 +199,10 @@ void readChannelList(HeaderReader& r, size_t end, size_t nameLimit, ExrLayout& l
         const int32_t xs = r.i32("channel list"), ys = r.i32("channel list");
         if (type < 0 || type > 2) r.fail(f, "unknown pixel type " + std::to_string(type));
         if (xs < 1 || ys < 1) r.fail(f, "invalid sampling " + std::to_string(xs) + "x" + std::to_string(ys));
-        if (++count > kMaxChannels) r.fail("channels", "more than " + std::to_string(kMaxChannels) + " channels");
+        if (++count > kMaxChannels) r.fail(attribute, "more than " + std::to_string(kMaxChannels) + " channels");
         layout.bytesPerPixel += (type == 1 ? 2.0 : 4.0) / (double(xs) * double(ys));
     }
-    if (r.pos != end) r.fail("channels", "channel list size does not match its contents");
+    if (r.pos != end) r.fail(attribute, "channel list size does not match its contents");
 }
 
 ExrLayout readLayout(const fs::path& file, const std::string& bytes) {
@@ -205,27 +224,40 @@ ExrLayout readLayout(const fs::path& file, const std::string& bytes) {
         if (size < 0 || size_t(size) > bytes.size() - r.pos)
             r.fail(name, "attribute size " + std::to_string(size) + " runs past the end of the file (truncated or damaged)");
         const size_t valueEnd = r.pos + size_t(size);
-        auto expect = [&](const char* wantType, int32_t wantSize) {
-            if (type != wantType || (wantSize >= 0 && size != wantSize))
-                r.fail(name, std::string("must be a ") + wantType + " attribute");
+        // OpenEXR reads a value of a known type by its type, not by the size field, and goes on
+        // from wherever that stopped: a size that disagrees would make it parse a different
+        // header from the one checked here, so both must agree.
+        if (const int32_t fixed = fixedAttributeSize(type); fixed >= 0 && size != fixed)
+            r.fail(name, "a " + type + " attribute is " + std::to_string(fixed) + " bytes, its size says " + std::to_string(size));
+        if (type == "chlist") {
+            ExrLayout ignored;
+            readChannelList(r, valueEnd, name, name == "channels" ? layout : ignored);
+            r.pos = valueEnd - size_t(size);
+        } else if (type == "preview") {
+            if (size < 8) r.fail(name, "preview attribute is too short");
+            const uint64_t pw = r.u32(name), ph = r.u32(name);
+            if (pw * ph * 4 != uint64_t(size) - 8) r.fail(name, "preview size does not match its pixel data");
+            r.pos = valueEnd - size_t(size);
+        }
+        auto expect = [&](const char* wantType) {
+            if (type != wantType) r.fail(name, std::string("must be a ") + wantType + " attribute");
         };
         if (name == "dataWindow") {
-            expect("box2i", 16);
+            expect("box2i");
             layout.xMin = r.i32(name); layout.yMin = r.i32(name); layout.xMax = r.i32(name); layout.yMax = r.i32(name);
             layout.haveWindow = true;
         } else if (name == "compression") {
-            expect("compression", 1);
+            expect("compression");
             layout.compression = uint8_t(bytes[r.pos]);
             layout.haveCompression = true;
         } else if (name == "tiles") {
-            expect("tiledesc", 9);
+            expect("tiledesc");
             layout.tileX = r.u32(name);
             layout.tileY = r.u32(name);
             layout.levelMode = uint8_t(bytes[r.pos]) & 0x0f;
             layout.haveTiles = true;
         } else if (name == "channels") {
-            expect("chlist", -1);
-            readChannelList(r, valueEnd, nameLimit, layout);
+            expect("chlist");
             layout.haveChannels = true;
         }
         r.pos = valueEnd;
