@@ -118,5 +118,15 @@ kill -INT "$demo_pid" 2>/dev/null
 wait "$demo_pid"; rc=$?
 if [ "$rc" -eq 0 ] && grep -q "interrupted" "$tmp/sigint.log"; then passes=$((passes + 1)); else fail "SIGINT -> exit $rc: $(tail -n 5 "$tmp/sigint.log")"; fi
 
+# --- SIGTERM before the last frame: a clean exit, and no screenshot (never a partial one) ---
+timeout 120 "$meldrt" demo "$scene" --size $size --frames 100000 --screenshot "$tmp/term/shot.png" > "$tmp/sigterm.log" 2>&1 &
+demo_pid=$!
+sleep 4
+kill -TERM "$demo_pid" 2>/dev/null
+wait "$demo_pid"; rc=$?
+left=$(ls -A "$tmp/term" 2>/dev/null)
+if [ "$rc" -eq 0 ] && grep -q "interrupted" "$tmp/sigterm.log" && [ -z "$left" ]; then passes=$((passes + 1))
+else fail "SIGTERM -> exit $rc, left in the output folder: '$left': $(tail -n 5 "$tmp/sigterm.log")"; fi
+
 echo "demo tests: $passes passed, $failures failed"
 [ "$failures" -eq 0 ]
