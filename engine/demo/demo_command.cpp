@@ -199,6 +199,9 @@ private:
         };
         session_.ctx = std::make_unique<Context>(co);
         session_.presenter = std::make_unique<Presenter>(*session_.ctx, window_, vsync_);
+        // The first frame's needs, checked before the Renderer allocates (switches later are
+        // held to the same budgets by the allocations themselves).
+        checkRenderResources(*session_.ctx, scene_, {frameDesc(session_.presenter->extent())});
         session_.renderer = std::make_unique<Renderer>(*session_.ctx, scene_);
     }
 

@@ -37,7 +37,8 @@ void BrickScheduler::reset() {
     slotCount_ = 0;
 }
 
-BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate mode, uint64_t slotLimit) {
+BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate mode, uint64_t slotLimit,
+                               const std::string& limitName) {
     if (frame.entryInstance.size() != frame.entries.size()) throw Error("BrickScheduler: frame without entry instances");
     uint32_t op = frame.constants.blendOperator;
     float radius = frame.constants.blendRadius;
@@ -124,7 +125,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
                                 "Hybrid-B needs more than " + std::to_string(slotLimit) + " brick slots (" +
                                     formatBytes(slotLimit * gpu::BRICK_TEXELS * sizeof(glm::vec4)) + " of texels) by instance " +
                                     std::to_string(i) + " of " + std::to_string(scene.instances.size()) +
-                                    ", more than the device-memory budget holds");
+                                    ", more than " + limitName + " holds");
     }
     for (uint32_t e = 0; e < frame.entries.size(); ++e)
         if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL) {

@@ -19,6 +19,7 @@
 #include "sdf/brick_set.h"
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace meldrt {
@@ -38,7 +39,9 @@ public:
     // Plans one Hybrid-B frame and writes each procedural entry's brickSlotOffset.
     // slotLimit: the most slots the caller can store (its memory budget); past it plan() stops
     // at once with ResourceError instead of building states for every brick of every instance.
-    BrickPlan plan(const Scene& scene, FrameData& frame, BrickUpdate mode, uint64_t slotLimit = UINT64_MAX);
+    // limitName says what sets the limit, for the message.
+    BrickPlan plan(const Scene& scene, FrameData& frame, BrickUpdate mode, uint64_t slotLimit = UINT64_MAX,
+                   const std::string& limitName = "the slot limit");
 
 private:
     static constexpr uint32_t kNoSlot = 0xFFFFFFFFu;

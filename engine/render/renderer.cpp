@@ -431,8 +431,12 @@ void Renderer::renderFrameImpl(const FrameDesc& desc) {
         // Slots the budget can hold, as one texel buffer within the largest storage range too.
         uint64_t slotBytes = uint64_t(gpu::BRICK_TEXELS) * sizeof(glm::vec4);
         uint64_t budget = m.ctx.deviceMemoryBudget() ? m.ctx.deviceMemoryBudget() : UINT64_MAX;
+        bool bufferLimited = m.ctx.maxBufferBytes() < budget;
         uint64_t slotLimit = std::min<uint64_t>(budget, m.ctx.maxBufferBytes()) / slotBytes;
-        BrickPlan plan = m.brickScheduler->plan(m.scene, frame, desc.brickUpdate, slotLimit);
+        BrickPlan plan = m.brickScheduler->plan(m.scene, frame, desc.brickUpdate, slotLimit,
+                                                bufferLimited ? "the device's largest buffer (maxBufferSize " +
+                                                                    formatBytes(m.ctx.maxBufferBytes()) + ")"
+                                                              : "the device-memory budget (" + formatBytes(budget) + ")");
         m.stats.bricksUpdated = uint32_t(plan.work.size());
         m.stats.bricksTotal = plan.bricksTotal;
         m.uploadBrickPlan(std::move(plan));
