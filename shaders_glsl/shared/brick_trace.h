@@ -51,15 +51,16 @@ SHARED_INLINE uint brickSlotOf(IN(GpuInstance) inst, IN(GpuBrickObject) bo, uint
 }
 
 // The 8 corner distances of voxel `cell` of a slot, in voxel units, in voxel_cubic.h's order.
+// Texel k of voxel `cell`'s corners: (x + (k & 1), y + (k >> 1 & 1), z + (k >> 2)).
+SHARED_INLINE vec4 brickCornerTexel(uint slot, IN(uvec3) cell, uint k) {
+    return fetchBrickTexel(brickTexelIndex(slot, cell.x + (k & 1u), cell.y + ((k >> 1u) & 1u), cell.z + (k >> 2u)));
+}
+
 SHARED_INLINE void brickVoxelCorners(uint slot, IN(uvec3) cell, float invVoxel, OUT(vec4) lo, OUT(vec4) hi) {
-    uint x = cell.x, y = cell.y, z = cell.z;
-    lo = vec4(fetchBrickTexel(brickTexelIndex(slot, x, y, z)).w, fetchBrickTexel(brickTexelIndex(slot, x + 1u, y, z)).w,
-              fetchBrickTexel(brickTexelIndex(slot, x, y + 1u, z)).w,
-              fetchBrickTexel(brickTexelIndex(slot, x + 1u, y + 1u, z)).w) * invVoxel;
-    hi = vec4(fetchBrickTexel(brickTexelIndex(slot, x, y, z + 1u)).w,
-              fetchBrickTexel(brickTexelIndex(slot, x + 1u, y, z + 1u)).w,
-              fetchBrickTexel(brickTexelIndex(slot, x, y + 1u, z + 1u)).w,
-              fetchBrickTexel(brickTexelIndex(slot, x + 1u, y + 1u, z + 1u)).w) * invVoxel;
+    float v[8];
+    SHARED_DONT_UNROLL for (uint k = 0u; k < 8u; ++k) v[k] = brickCornerTexel(slot, cell, k).w;
+    lo = vec4(v[0], v[1], v[2], v[3]) * invVoxel;
+    hi = vec4(v[4], v[5], v[6], v[7]) * invVoxel;
 }
 
 // The ray in brick-voxel space ([0, 9]^3 is the brick), not renormalised, so its t is the world
@@ -150,14 +151,10 @@ SHARED_INLINE vec3 brickNormal(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(G
     uvec3 cell = uvec3(clamp(ivec3(floor(q)), ivec3(0), ivec3(int(BRICK_VOXELS) - 1)));
     vec3 f = clamp(q - vec3(cell), vec3(0.0f), vec3(1.0f));
     vec4 w = voxelBilinearWeights(f.x, f.y);
-    vec3 n0 = w.x * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x, cell.y, cell.z))) +
-              w.y * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x + 1u, cell.y, cell.z))) +
-              w.z * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x, cell.y + 1u, cell.z))) +
-              w.w * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x + 1u, cell.y + 1u, cell.z)));
-    vec3 n1 = w.x * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x, cell.y, cell.z + 1u))) +
-              w.y * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x + 1u, cell.y, cell.z + 1u))) +
-              w.z * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x, cell.y + 1u, cell.z + 1u))) +
-              w.w * vec3(fetchBrickTexel(brickTexelIndex(slot, cell.x + 1u, cell.y + 1u, cell.z + 1u)));
+    vec3 c[8];
+    SHARED_DONT_UNROLL for (uint k = 0u; k < 8u; ++k) c[k] = vec3(brickCornerTexel(slot, cell, k));
+    vec3 n0 = w.x * c[0] + w.y * c[1] + w.z * c[2] + w.w * c[3];
+    vec3 n1 = w.x * c[4] + w.y * c[5] + w.z * c[6] + w.w * c[7];
     vec3 n = mix(n0, n1, f.z);
     return sdfSafeNormalize(mat3(inst.worldFromObject) * n, vec3(0.0f, 1.0f, 0.0f));
 }
@@ -179,8 +176,11 @@ SHARED_INLINE vec3 brickGradient(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN
 // hybrid triangle, composed as in Hybrid-A (hybrid.h). An inactive brick that holds no
 // triangles is rejected at once; one that holds triangles still reports the triangle, so thin
 // mesh parts the coarse field misses are not lost.
-SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick, IN(Ray) worldRay, float tMin,
-                                  float tMax, OUT(float) tHit, OUT(HybridHit) h) {
+// haveList: list holds gatherContributors(entry) (the compute walk gathers it once per entry);
+// otherwise it is gathered here where needed.
+SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint brick, IN(Ray) worldRay, float tMin,
+                                      float tMax, OUT(float) tHit, OUT(HybridHit) h, IN(ContributorList) list,
+                                      bool haveList) {
     tHit = tMax;
     h = emptyHybridHit(tMax);
     GpuInstance inst = fetchInstance(entry);
@@ -196,7 +196,7 @@ SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick,
     float t0;
     float t1;
     if (!clipToSdfEntry(inst, fc.blendRadius, worldRay, tMin, RAY_TMAX, t0, t1)) return false;
-    if (fc.pipeline == PIPELINE_HYBRID_B_SDF) {
+    if (MELDRT_PIPELINE_OF(fc) == PIPELINE_HYBRID_B_SDF) {
         float tS;
         if (!isActive || !traceBrickSlot(inst, bo, b, slot, worldRay, t0, min(t1, tMax), tS)) return false;
         tHit = tS;
@@ -219,9 +219,11 @@ SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick,
     float tOut;
     if (!brickSegment(inst, bo, b, worldRay, tMin, RAY_TMAX, o, d, tIn, tOut)) return false;
     float slack = 1e-5f * max(1.0f, abs(tOut));
+    // One call site: each call of the triangle lookup is a whole inlined BVH walk.
+    float triFrom = sdfValid ? t0 : max(t0, tIn - slack);
+    float triTo = sdfValid ? t1 : min(t1, tOut + slack);
     TriangleHit tri;
-    bool triValid = sdfValid ? backendHybridTriangle(worldRay, t0, t1, tri)
-                             : backendHybridTriangle(worldRay, max(t0, tIn - slack), min(t1, tOut + slack), tri);
+    bool triValid = backendHybridTriangle(worldRay, triFrom, triTo, tri);
     if (!sdfValid && !triValid) return false;
     Candidate sdf;
     sdf.valid = sdfValid;
@@ -234,8 +236,8 @@ SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick,
         sdf.normal = brickNormal(inst, bo, b, slot, vec3(inst.objectFromWorld * vec4(p, 1.0f)));
         // Texels computed from the instance alone: the blend cannot have moved this surface.
         if ((activeWord >> BRICK_CONTRIBUTOR_SHIFT) > 1u) {
-            ContributorList list = gatherContributors(entry);
-            influence = blendInfluence(inst, p, evalBlendedDistance(p, list, fc.blendOperator, fc.blendRadius, false));
+            ContributorList contributors = haveList ? list : gatherContributors(entry);
+            influence = blendInfluence(inst, p, evalBlendedDistance(p, contributors, fc.blendOperator, fc.blendRadius, false));
         }
     }
     Composite c = composeHit(triangleCandidate(worldRay, triValid, tri), sdf, influence, fc.compositionLower,
@@ -250,15 +252,27 @@ SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick,
     return true;
 }
 
+SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick, IN(Ray) worldRay, float tMin,
+                                  float tMax, OUT(float) tHit, OUT(HybridHit) h) {
+    ContributorList none;
+    none.count = 0u;
+    none.overflow = 0u;
+    return intersectBrickList(fc, entry, brick, worldRay, tMin, tMax, tHit, h, none, false);
+}
+
 // Compute backend / C++: every brick of the entry's object that the ray's box test reaches,
 // through the object's brick BVH (object space), keeping the closest accepted result.
-SHARED_INLINE bool intersectBrickEntry(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
-                                       OUT(float) tHit, OUT(HybridHit) best) {
+// The entry's contributors are gathered once, up front (list: for the shading too).
+SHARED_INLINE bool intersectBrickEntryList(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
+                                           OUT(float) tHit, OUT(HybridHit) best, OUT(ContributorList) list) {
     tHit = tMax;
     best = emptyHybridHit(tMax);
+    list.count = 0u;
+    list.overflow = 0u;
     GpuInstance inst = fetchInstance(entry);
     GpuBrickObject bo = fetchBrickObject(inst.objectIndex);
     if (bo.brickCount == 0u) return false;
+    list = gatherContributors(entry);
     Ray objectRay = transformRay(inst.objectFromWorld, worldRay);
     vec3 invDir = bvhSafeInverse(objectRay.direction);
     uint stack[BRICK_BVH_STACK_SIZE];
@@ -279,7 +293,7 @@ SHARED_INLINE bool intersectBrickEntry(IN(FrameConstants) fc, uint entry, IN(Ray
             uint brick = bo.firstBrick + fetchBrickIndex(bo.indexOffset + node.first + k);
             float t;
             HybridHit h;
-            if (intersectBrick(fc, entry, brick, worldRay, tMin, tHit, t, h)) {
+            if (intersectBrickList(fc, entry, brick, worldRay, tMin, tHit, t, h, list, true)) {
                 tHit = t;
                 best = h;
                 found = true;
@@ -289,10 +303,18 @@ SHARED_INLINE bool intersectBrickEntry(IN(FrameConstants) fc, uint entry, IN(Ray
     return found;
 }
 
+SHARED_INLINE bool intersectBrickEntry(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
+                                       OUT(float) tHit, OUT(HybridHit) best) {
+    ContributorList list;
+    return intersectBrickEntryList(fc, entry, worldRay, tMin, tMax, tHit, best, list);
+}
+
 // Shaded surface of a Hybrid-B result: the brick normals (geometric: the trilinear gradient;
 // shading: the interpolated stored normals) and the blended colour at the SDF hit,
 // mixed with the triangle's by alpha as in hybridSurface.
-SHARED_INLINE SurfacePoint brickSurface(IN(FrameConstants) fc, IN(Ray) ray, uint entry, IN(HybridHit) h) {
+// tri and list (the entry's contributors): as for hybridSurface.
+SHARED_INLINE SurfacePoint brickSurface(IN(FrameConstants) fc, IN(Ray) ray, uint entry, IN(HybridHit) h,
+                                        IN(SurfacePoint) tri, IN(ContributorList) list) {
     GpuInstance inst = fetchInstance(entry);
     GpuBrickObject bo = fetchBrickObject(inst.objectIndex);
     GpuBrick b = fetchBrick(h.brick);
@@ -305,13 +327,12 @@ SHARED_INLINE SurfacePoint brickSurface(IN(FrameConstants) fc, IN(Ray) ray, uint
     // Across a sharp edge the interpolated normals can turn away from the viewer (dark dots
     // along silhouettes); the field's own gradient cannot.
     if (dot(s.shadingNormal, ray.direction) > 0.0f) s.shadingNormal = s.geometricNormal;
-    ContributorList list = gatherContributors(entry);
     s.albedo = evalBlendedField(s.position, list, fc.blendOperator, fc.blendRadius, false).color;
-    if (h.alpha >= 1.0f || h.triEntry == BVH_INVALID_INDEX) {
+    if (!hybridMixesTriangle(h)) {
         s.position = ray.origin + h.t * ray.direction;
         return s;
     }
-    return hybridMix(ray, h, s);
+    return hybridMix(ray, h, tri, s);
 }
 
 MELDRT_NAMESPACE_END

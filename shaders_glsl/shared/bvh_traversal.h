@@ -204,26 +204,24 @@ SHARED_INLINE bool isEmptyBvhRoot(IN(BvhNode) root) {
 
 // Result of testing both children of an interior node: which to visit now, which to push.
 struct ChildVisit {
-    uint hits; // 0, 1 or 2 children hit
-    BvhNode nearNode;
-    uint farIndex; // node index (in the BVH's own numbering) of the other child when hits == 2
-    float farT;    // its entry distance, to skip it once a closer hit is known
+    uint hits;      // 0, 1 or 2 children hit
+    uint nearIndex; // node index (in the BVH's own numbering) of the child to visit now
+    uint farIndex;  // node index of the other child when hits == 2
+    float farT;     // its entry distance, to skip it once a closer hit is known
 };
 
-SHARED_INLINE ChildVisit visitChildren(IN(Ray) ray, IN(vec3) invDir, uint leftIndex, IN(BvhNode) left,
-                                       IN(BvhNode) right, float tMin, float tMax) {
-    float tl;
-    float tr;
-    bool hl = intersectAabb(ray, invDir, left.lo, left.hi, tMin, tMax, tl);
-    bool hr = intersectAabb(ray, invDir, right.lo, right.hi, tMin, tMax, tr);
+// The walks below read nodes at two places only (the node visited, and both children from one
+// loop): on the compute backend every buffer read is a per-lane, bounds-checked load in
+// llvmpipe's generated code, and its compile time grows faster than the number of those.
+SHARED_INLINE ChildVisit visitChildrenBoxes(uint leftIndex, float tl, bool hl, float tr, bool hr) {
     ChildVisit visit;
     visit.hits = (hl ? 1u : 0u) + (hr ? 1u : 0u);
     if (hr && (!hl || tr < tl)) {
-        visit.nearNode = right;
+        visit.nearIndex = leftIndex + 1u;
         visit.farIndex = leftIndex;
         visit.farT = tl;
     } else {
-        visit.nearNode = left;
+        visit.nearIndex = leftIndex;
         visit.farIndex = leftIndex + 1u;
         visit.farT = tr;
     }
@@ -235,26 +233,36 @@ SHARED_INLINE ChildVisit visitChildren(IN(Ray) ray, IN(vec3) invDir, uint leftIn
 SHARED_INLINE bool traceMeshBvh(IN(Ray) ray, IN(GpuMesh) mesh, uint instanceIndex, float tMin, bool anyHit,
                                 INOUT(TriangleHit) hit) {
     RayPrecomp pre = makeRayPrecomp(ray);
-    BvhNode node = fetchMeshNode(mesh.nodeOffset);
-    float tRoot;
-    if (isEmptyBvhRoot(node) || !pre.valid) return false;
-    if (!intersectAabb(ray, pre.invDir, node.lo, node.hi, tMin, hit.t, tRoot)) return false;
+    if (!pre.valid) return false;
     uint stackNode[BVH_STACK_SIZE];
     float stackT[BVH_STACK_SIZE];
     uint sp = 0u;
     bool found = false;
     bool haveNode = true;
+    bool root = true;
+    uint nodeIndex = 0u;
     while (haveNode) {
+        BvhNode node = fetchMeshNode(mesh.nodeOffset + nodeIndex);
+        if (root) { // the root's own box (children are tested by their parent)
+            float tRoot;
+            if (isEmptyBvhRoot(node) || !intersectAabb(ray, pre.invDir, node.lo, node.hi, tMin, hit.t, tRoot)) return false;
+            root = false;
+        }
         if (node.count == 0u) {
-            ChildVisit visit = visitChildren(ray, pre.invDir, node.first, fetchMeshNode(mesh.nodeOffset + node.first),
-                                             fetchMeshNode(mesh.nodeOffset + node.first + 1u), tMin, hit.t);
+            float tc[2];
+            bool hc[2];
+            SHARED_DONT_UNROLL for (uint c = 0u; c < 2u; ++c) {
+                BvhNode child = fetchMeshNode(mesh.nodeOffset + node.first + c);
+                hc[c] = intersectAabb(ray, pre.invDir, child.lo, child.hi, tMin, hit.t, tc[c]);
+            }
+            ChildVisit visit = visitChildrenBoxes(node.first, tc[0], hc[0], tc[1], hc[1]);
             if (visit.hits == 2u && sp < BVH_STACK_SIZE) { // the guard never fails: depth <= BVH_MAX_DEPTH
                 stackNode[sp] = visit.farIndex;
                 stackT[sp] = visit.farT;
                 sp++;
             }
             if (visit.hits > 0u) {
-                node = visit.nearNode;
+                nodeIndex = visit.nearIndex;
                 continue;
             }
         } else {
@@ -278,7 +286,7 @@ SHARED_INLINE bool traceMeshBvh(IN(Ray) ray, IN(GpuMesh) mesh, uint instanceInde
         while (!haveNode && sp > 0u) { // pop, skipping nodes that start beyond the closest hit
             sp--;
             if (stackT[sp] <= bvhWidenFar(hit.t)) {
-                node = fetchMeshNode(mesh.nodeOffset + stackNode[sp]);
+                nodeIndex = stackNode[sp];
                 haveNode = true;
             }
         }
@@ -348,26 +356,36 @@ SHARED_INLINE bool WALK(IN(Ray) worldRay, float tMin, float tMax, uint cullMask,
     hit.triangleIndex = BVH_INVALID_INDEX; \
     hit.barycentrics = vec2(0.0f); \
     vec3 invDir = bvhSafeInverse(worldRay.direction); \
-    BvhNode node = fetchInstanceNode(0u); \
-    float tRoot; \
-    if (isEmptyBvhRoot(node)) return false; \
-    if (!intersectAabb(worldRay, invDir, node.lo, node.hi, tMin, hit.t, tRoot)) return false; \
     uint stackNode[BVH_STACK_SIZE]; \
     float stackT[BVH_STACK_SIZE]; \
     uint sp = 0u; \
     bool found = false; \
     bool haveNode = true; \
+    bool root = true; \
+    uint nodeIndex = 0u; \
     while (haveNode) { \
+        BvhNode node = fetchInstanceNode(nodeIndex); \
+        if (root) { \
+            float tRoot; \
+            if (isEmptyBvhRoot(node) || !intersectAabb(worldRay, invDir, node.lo, node.hi, tMin, hit.t, tRoot)) \
+                return false; \
+            root = false; \
+        } \
         if (node.count == 0u) { \
-            ChildVisit visit = visitChildren(worldRay, invDir, node.first, fetchInstanceNode(node.first), \
-                                             fetchInstanceNode(node.first + 1u), tMin, hit.t); \
+            float tc[2]; \
+            bool hc[2]; \
+            SHARED_DONT_UNROLL for (uint c = 0u; c < 2u; ++c) { \
+                BvhNode child = fetchInstanceNode(node.first + c); \
+                hc[c] = intersectAabb(worldRay, invDir, child.lo, child.hi, tMin, hit.t, tc[c]); \
+            } \
+            ChildVisit visit = visitChildrenBoxes(node.first, tc[0], hc[0], tc[1], hc[1]); \
             if (visit.hits == 2u && sp < BVH_STACK_SIZE) { \
                 stackNode[sp] = visit.farIndex; \
                 stackT[sp] = visit.farT; \
                 sp++; \
             } \
             if (visit.hits > 0u) { \
-                node = visit.nearNode; \
+                nodeIndex = visit.nearIndex; \
                 continue; \
             } \
         } else if (LEAF(worldRay, node, tMin, cullMask, anyHit, hit)) { \
@@ -378,7 +396,7 @@ SHARED_INLINE bool WALK(IN(Ray) worldRay, float tMin, float tMax, uint cullMask,
         while (!haveNode && sp > 0u) { \
             sp--; \
             if (stackT[sp] <= bvhWidenFar(hit.t)) { \
-                node = fetchInstanceNode(stackNode[sp]); \
+                nodeIndex = stackNode[sp]; \
                 haveNode = true; \
             } \
         } \

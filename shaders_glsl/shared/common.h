@@ -27,4 +27,22 @@
 #define SHARED_INFINITY uintBitsToFloat(0x7F800000u)
 #endif
 
+// Marks a loop the GPU compiler must keep a loop. Shader compilers unroll loops with constant
+// trip counts, and llvmpipe's compile time grows faster than the code: a loop around one
+// inlined field sample or buffer fetch keeps one copy of it. Only shaders that enable
+// GL_EXT_control_flow_attributes define MELDRT_LOOP_ATTRIBUTES (compute/trace.comp); elsewhere
+// (C++, ray-tracing stages) it is empty and the code is unchanged.
+#if !defined(__cplusplus) && defined(MELDRT_LOOP_ATTRIBUTES)
+#define SHARED_DONT_UNROLL [[dont_unroll]]
+#else
+#define SHARED_DONT_UNROLL
+#endif
+
+// The PIPELINE_* value the shared code branches on. By default the frame's, read at run time; a
+// shader specialised for one pipeline (compute/trace.comp: a specialization constant) defines it
+// first, so the compiler folds every other pipeline's code away.
+#ifndef MELDRT_PIPELINE_OF
+#define MELDRT_PIPELINE_OF(fc) ((fc).pipeline)
+#endif
+
 #endif

@@ -73,10 +73,13 @@ SHARED_INLINE void setHybridHit(IN(Composite) c, float tS, bool triValid, IN(Tri
     }
 }
 
-SHARED_INLINE bool intersectHybridEntry(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
-                                        OUT(float) tHit, OUT(HybridHit) h) {
+// On a hit, list is the entry's contributors (gatherContributors(entry)), for the shading.
+SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin,
+                                            float tMax, OUT(float) tHit, OUT(HybridHit) h, OUT(ContributorList) list) {
     tHit = tMax;
     h = emptyHybridHit(tMax);
+    list.count = 0u;
+    list.overflow = 0u;
     GpuInstance inst = fetchInstance(entry);
     float t0;
     float t1;
@@ -86,7 +89,7 @@ SHARED_INLINE bool intersectHybridEntry(IN(FrameConstants) fc, uint entry, IN(Ra
     if (!clipToSdfEntry(inst, fc.blendRadius, worldRay, tMin, RAY_TMAX, t0, t1)) return false;
     TriangleHit tri;
     bool triValid = backendHybridTriangle(worldRay, t0, t1, tri);
-    ContributorList list = gatherContributors(entry);
+    list = gatherContributors(entry);
     float tS;
     bool sdfValid = sphereTrace(worldRay, t0, t1, list, fc.blendOperator, fc.blendRadius, false, tS);
     Candidate sdf;
@@ -110,6 +113,12 @@ SHARED_INLINE bool intersectHybridEntry(IN(FrameConstants) fc, uint entry, IN(Ra
     return true;
 }
 
+SHARED_INLINE bool intersectHybridEntry(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
+                                        OUT(float) tHit, OUT(HybridHit) h) {
+    ContributorList list;
+    return intersectHybridEntryList(fc, entry, worldRay, tMin, tMax, tHit, h, list);
+}
+
 // The triangle hit a hybrid result stands for when it is all triangle (alpha == 0).
 SHARED_INLINE TriangleHit hybridTriangleHit(IN(HybridHit) h) {
     TriangleHit tri;
@@ -120,9 +129,9 @@ SHARED_INLINE TriangleHit hybridTriangleHit(IN(HybridHit) h) {
     return tri;
 }
 
-// A hybrid result whose SDF part has surface s: the triangle's surface and s mixed by alpha.
-SHARED_INLINE SurfacePoint hybridMix(IN(Ray) ray, IN(HybridHit) h, IN(SurfacePoint) s) {
-    SurfacePoint t = triangleSurface(ray, hybridTriangleHit(h));
+// A hybrid result whose SDF part has surface s: the triangle's surface t (triangleSurface of
+// hybridTriangleHit(h)) and s mixed by alpha.
+SHARED_INLINE SurfacePoint hybridMix(IN(Ray) ray, IN(HybridHit) h, IN(SurfacePoint) t, IN(SurfacePoint) s) {
     SurfacePoint m;
     m.position = ray.origin + h.t * ray.direction;
     m.shadingNormal = normalize(mix(t.shadingNormal, s.shadingNormal, h.alpha));
@@ -131,19 +140,28 @@ SHARED_INLINE SurfacePoint hybridMix(IN(Ray) ray, IN(HybridHit) h, IN(SurfacePoi
     return m;
 }
 
-// Surface of a hybrid result: the triangle's, the SDF's, or the two mixed by alpha.
-SHARED_INLINE SurfacePoint hybridSurface(IN(FrameConstants) fc, IN(Ray) ray, uint entry, IN(HybridHit) h) {
+// Whether a hybrid result with alpha > 0 mixes in its triangle (else it is the SDF surface alone).
+SHARED_INLINE bool hybridMixesTriangle(IN(HybridHit) h) {
+    return !(h.alpha >= 1.0f || h.triEntry == BVH_INVALID_INDEX);
+}
+
+// Surface of a hybrid result with alpha > 0: the SDF's, or mixed by alpha with the triangle's
+// surface tri (triangleSurface of hybridTriangleHit(h); read only when hybridMixesTriangle(h)).
+// The caller computes tri, so a shader has one call site of triangleSurface (see render_pixel.h).
+// list: the entry's contributors (gatherContributors(entry)).
+SHARED_INLINE SurfacePoint hybridSurface(IN(FrameConstants) fc, IN(Ray) ray, uint entry, IN(HybridHit) h,
+                                         IN(SurfacePoint) tri, IN(ContributorList) list) {
     TriangleHit sdfHit;
     sdfHit.t = h.tSdf;
     sdfHit.instanceIndex = entry;
     sdfHit.triangleIndex = HIT_PROCEDURAL;
     sdfHit.barycentrics = vec2(0.0f);
-    SurfacePoint s = sdfSurface(fc, ray, sdfHit);
-    if (h.alpha >= 1.0f || h.triEntry == BVH_INVALID_INDEX) {
+    SurfacePoint s = sdfSurfaceList(fc, ray, sdfHit, list);
+    if (!hybridMixesTriangle(h)) {
         s.position = ray.origin + h.t * ray.direction;
         return s;
     }
-    return hybridMix(ray, h, s);
+    return hybridMix(ray, h, tri, s);
 }
 
 MELDRT_NAMESPACE_END

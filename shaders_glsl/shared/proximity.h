@@ -136,23 +136,34 @@ SHARED_INLINE ContributorList gatherContributors(uint instanceIndex) {
         c.ids[k] = 0u;
         c.dist[k] = 0.0f;
     }
-    BvhNode node = fetchProximityNode(0u);
-    bool emptyTree = node.count == 0u && node.first == 0u;
-    bool haveNode = !emptyTree && proximityBoxesOverlap(node.lo, node.hi, query.lo, query.hi);
+    // Nodes are read at two places only, the node visited and its two children from one loop
+    // (each read site is per-lane, bounds-checked code in llvmpipe's compute shaders).
     uint stack[PROXIMITY_STACK_SIZE];
     uint sp = 0u;
+    uint nodeIndex = 0u;
+    bool root = true;
+    bool haveNode = true;
     while (haveNode) {
+        BvhNode node = fetchProximityNode(nodeIndex);
+        if (root) {
+            bool emptyTree = node.count == 0u && node.first == 0u;
+            if (emptyTree || !proximityBoxesOverlap(node.lo, node.hi, query.lo, query.hi)) break;
+            root = false;
+        }
         if (node.count == 0u) {
-            BvhNode left = fetchProximityNode(node.first);
-            BvhNode right = fetchProximityNode(node.first + 1u);
-            bool hl = proximityBoxesOverlap(left.lo, left.hi, query.lo, query.hi);
-            bool hr = proximityBoxesOverlap(right.lo, right.hi, query.lo, query.hi);
+            bool hc[2];
+            SHARED_DONT_UNROLL for (uint k = 0u; k < 2u; ++k) {
+                BvhNode child = fetchProximityNode(node.first + k);
+                hc[k] = proximityBoxesOverlap(child.lo, child.hi, query.lo, query.hi);
+            }
+            bool hl = hc[0];
+            bool hr = hc[1];
             if (hl && hr && sp < PROXIMITY_STACK_SIZE) { // never fails: depth <= PROXIMITY_MAX_DEPTH
                 stack[sp] = node.first + 1u;
                 sp += 1u;
             }
             if (hl || hr) {
-                node = hl ? left : right;
+                nodeIndex = hl ? node.first : node.first + 1u;
                 continue;
             }
         } else {
@@ -161,7 +172,7 @@ SHARED_INLINE ContributorList gatherContributors(uint instanceIndex) {
         haveNode = sp > 0u;
         if (haveNode) {
             sp -= 1u;
-            node = fetchProximityNode(stack[sp]);
+            nodeIndex = stack[sp];
         }
     }
     return proximityFinish(instanceIndex, c);

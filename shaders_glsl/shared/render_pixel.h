@@ -3,6 +3,7 @@
 // defines before this header:
 //   bool backendTraceClosest(Ray ray, float tMin, float tMax, uint mask, out TriangleHit hit);
 //   bool backendOccluded(Ray ray, float tMin, float tMax, uint mask);
+//   (or, with MELDRT_ONE_TRACE_SITE, both through one backendTrace: see below)
 //   HybridHit backendHybridHit(); // hybrid pipelines: the composition of the last closest SDF-entry hit
 // A hit with triangleIndex == HIT_PROCEDURAL is an SDF entry's surface (see sdf_trace.h, hybrid.h).
 #ifndef MELDRT_SHARED_RENDER_PIXEL_H
@@ -12,35 +13,98 @@
 #include "sdf_trace.h"
 #include "shading.h"
 
+// The contributors of SDF entry `entry` for shading its closest hit. A backend whose walk
+// already gathered them for that hit may define this first (compute: the list kept with
+// g_hybridHit), saving a second inlined proximity walk.
+#ifndef MELDRT_SHADING_CONTRIBUTORS
+#define MELDRT_SHADING_CONTRIBUTORS(entry) gatherContributors(entry)
+#endif
+
 MELDRT_NAMESPACE_BEGIN
 
+// The surface at a closest hit (see renderPixel); source: 0 triangle, 1 SDF, between: composed.
+SHARED_INLINE SurfacePoint renderSurface(IN(FrameConstants) fc, IN(Ray) ray, INOUT(TriangleHit) hit,
+                                         OUT(float) source) {
+    source = hit.triangleIndex == HIT_PROCEDURAL ? 1.0f : 0.0f;
+    bool hybrid = source != 0.0f && MELDRT_PIPELINE_OF(fc) != PIPELINE_SDF;
+    HybridHit h = emptyHybridHit(hit.t);
+    if (hybrid) {
+        h = backendHybridHit();
+        source = h.alpha;
+        // All triangle: shade exactly as the triangle pass does (isolated instances match it).
+        if (source == 0.0f) hit = hybridTriangleHit(h);
+    }
+    // One call site per surface kind (each is inlined code in a shader): the triangle surface
+    // serves a triangle hit and the triangle part of a mixed hybrid result alike.
+    SurfacePoint tri;
+    tri.position = vec3(0.0f);
+    tri.geometricNormal = vec3(0.0f);
+    tri.shadingNormal = vec3(0.0f);
+    tri.albedo = vec3(0.0f);
+    if (source == 0.0f || (hybrid && hybridMixesTriangle(h)))
+        tri = triangleSurface(ray, source == 0.0f ? hit : hybridTriangleHit(h));
+    SurfacePoint sp;
+    if (source == 0.0f) sp = tri;
+    else if (MELDRT_PIPELINE_OF(fc) == PIPELINE_SDF)
+        sp = sdfSurfaceList(fc, ray, hit, MELDRT_SHADING_CONTRIBUTORS(hit.instanceIndex));
+    else if (MELDRT_PIPELINE_OF(fc) != PIPELINE_HYBRID_A) sp = brickSurface(fc, ray, hit.instanceIndex, h, tri, MELDRT_SHADING_CONTRIBUTORS(hit.instanceIndex));
+    else sp = hybridSurface(fc, ray, hit.instanceIndex, h, tri, MELDRT_SHADING_CONTRIBUTORS(hit.instanceIndex));
+    return sp;
+}
+
+// SDF surfaces need a larger offset: the shadow ray must start outside the hit tolerance.
+SHARED_INLINE float renderShadowOffset(float source) {
+    return source > 0.0f ? 8.0f * SPHERE_TRACE_EPSILON : 0.0f;
+}
+
+#ifndef MELDRT_ONE_TRACE_SITE
 SHARED_INLINE PixelAov renderPixel(IN(FrameConstants) fc, uvec2 pixel) {
     Ray ray = primaryRay(fc, pixel);
     TriangleHit hit;
     if (!backendTraceClosest(ray, 0.0f, RAY_TMAX, fc.cullMask, hit)) return missAov(fc);
-    float source = hit.triangleIndex == HIT_PROCEDURAL ? 1.0f : 0.0f;
-    SurfacePoint sp;
-    if (source == 0.0f) {
-        sp = triangleSurface(ray, hit);
-    } else if (fc.pipeline == PIPELINE_SDF) {
-        sp = sdfSurface(fc, ray, hit);
-    } else {
-        HybridHit h = backendHybridHit();
-        source = h.alpha;
-        // All triangle: shade exactly as the triangle pass does (isolated instances match it).
-        if (source == 0.0f) hit = hybridTriangleHit(h);
-        if (source == 0.0f) sp = triangleSurface(ray, hit);
-#ifndef MELDRT_NO_BRICK_SHADING
-        else if (fc.pipeline != PIPELINE_HYBRID_A) sp = brickSurface(fc, ray, hit.instanceIndex, h);
-#endif
-        else sp = hybridSurface(fc, ray, hit.instanceIndex, h);
-    }
+    float source;
+    SurfacePoint sp = renderSurface(fc, ray, hit, source);
     bool lit = facesLight(fc, sp);
-    // SDF surfaces need a larger offset: the shadow ray must start outside the hit tolerance.
-    float offset = source > 0.0f ? 8.0f * SPHERE_TRACE_EPSILON : 0.0f;
-    if (lit && fc.shadows != 0u) lit = !backendOccluded(shadowRay(fc, sp, offset), 0.0f, RAY_TMAX, fc.shadowMask);
+    if (lit && fc.shadows != 0u) lit = !backendOccluded(shadowRay(fc, sp, renderShadowOffset(source)), 0.0f, RAY_TMAX, fc.shadowMask);
     return shadeSurface(fc, hit.t, sp, lit, source);
 }
+#else
+// The same pixel with one call site of the scene walk, for backends whose walk is inlined code
+// (compute: GLSL has no calls, so every call site is a whole copy of the traversal with every
+// intersection in it, and llvmpipe compile time grows faster than linearly in it). The includer
+// defines, instead of backendTraceClosest / backendOccluded:
+//   bool backendTrace(Ray ray, float tMin, float tMax, uint mask, bool anyHit, out TriangleHit hit);
+// Iteration 0 is the primary ray (closest hit), iteration 1 the shadow ray (any hit). The trip
+// count comes from the frame, and the loop must not be unrolled (that would copy the walk again).
+SHARED_INLINE PixelAov renderPixel(IN(FrameConstants) fc, uvec2 pixel) {
+    Ray ray = primaryRay(fc, pixel);
+    TriangleHit hit;
+    hit.t = RAY_TMAX;
+    hit.instanceIndex = BVH_INVALID_INDEX;
+    hit.triangleIndex = BVH_INVALID_INDEX;
+    hit.barycentrics = vec2(0.0f);
+    SurfacePoint sp;
+    float source = 0.0f;
+    bool lit = false;
+    uint rays = fc.shadows != 0u ? 2u : 1u;
+    SHARED_DONT_UNROLL for (uint i = 0u; i < rays; ++i) {
+        bool shadow = i == 1u;
+        TriangleHit found;
+        bool any = backendTrace(ray, 0.0f, RAY_TMAX, shadow ? fc.shadowMask : fc.cullMask, shadow, found);
+        if (shadow) {
+            lit = !any;
+            break;
+        }
+        if (!any) return missAov(fc);
+        hit = found;
+        sp = renderSurface(fc, ray, hit, source);
+        lit = facesLight(fc, sp);
+        if (!lit) break;
+        ray = shadowRay(fc, sp, renderShadowOffset(source));
+    }
+    return shadeSurface(fc, hit.t, sp, lit, source);
+}
+#endif
 
 MELDRT_NAMESPACE_END
 

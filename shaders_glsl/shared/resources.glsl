@@ -7,31 +7,42 @@
 #include "bindings.h"
 #include "gpu_types.h"
 
+// compute/trace.comp only writes outPixels, so its read-only buffers cannot alias a written one:
+// `restrict` lets the compiler merge repeated reads of the same data (fewer per-lane load sites
+// in llvmpipe's code). The other stages keep the plain declarations.
+#ifdef MELDRT_SPECIALIZED_TRACE
+#define MELDRT_READONLY restrict readonly
+#define MELDRT_TRACE_READONLY restrict readonly // written by brick_update.comp only
+#else
+#define MELDRT_READONLY readonly
+#define MELDRT_TRACE_READONLY
+#endif
+
 layout(set = 0, binding = BINDING_OUTPUT, scalar) writeonly buffer OutputBuffer { PixelAov outPixels[]; };
-layout(set = 0, binding = BINDING_POSITIONS, scalar) readonly buffer PositionBuffer { vec3 positions[]; };
-layout(set = 0, binding = BINDING_NORMALS, scalar) readonly buffer NormalBuffer { vec3 normals[]; };
-layout(set = 0, binding = BINDING_TRIANGLES, scalar) readonly buffer TriangleBuffer { uvec3 triangles[]; };
-layout(set = 0, binding = BINDING_MESHES, scalar) readonly buffer MeshBuffer { GpuMesh meshes[]; };
-layout(set = 0, binding = BINDING_MESH_NODES, scalar) readonly buffer MeshNodeBuffer { BvhNode meshNodes[]; };
-layout(set = 0, binding = BINDING_INSTANCES, scalar) readonly buffer InstanceBuffer { GpuInstance instances[]; };
-layout(set = 0, binding = BINDING_INSTANCE_NODES, scalar) readonly buffer InstanceNodeBuffer { BvhNode instanceNodes[]; };
-layout(set = 0, binding = BINDING_INSTANCE_INDICES, scalar) readonly buffer InstanceIndexBuffer { uint instanceIndices[]; };
+layout(set = 0, binding = BINDING_POSITIONS, scalar) MELDRT_READONLY buffer PositionBuffer { vec3 positions[]; };
+layout(set = 0, binding = BINDING_NORMALS, scalar) MELDRT_READONLY buffer NormalBuffer { vec3 normals[]; };
+layout(set = 0, binding = BINDING_TRIANGLES, scalar) MELDRT_READONLY buffer TriangleBuffer { uvec3 triangles[]; };
+layout(set = 0, binding = BINDING_MESHES, scalar) MELDRT_READONLY buffer MeshBuffer { GpuMesh meshes[]; };
+layout(set = 0, binding = BINDING_MESH_NODES, scalar) MELDRT_READONLY buffer MeshNodeBuffer { BvhNode meshNodes[]; };
+layout(set = 0, binding = BINDING_INSTANCES, scalar) MELDRT_READONLY buffer InstanceBuffer { GpuInstance instances[]; };
+layout(set = 0, binding = BINDING_INSTANCE_NODES, scalar) MELDRT_READONLY buffer InstanceNodeBuffer { BvhNode instanceNodes[]; };
+layout(set = 0, binding = BINDING_INSTANCE_INDICES, scalar) MELDRT_READONLY buffer InstanceIndexBuffer { uint instanceIndices[]; };
 
-layout(set = 0, binding = BINDING_GRID_VALUES, scalar) readonly buffer GridValueBuffer { float gridValues[]; };
-layout(set = 0, binding = BINDING_SDF_OBJECTS, scalar) readonly buffer SdfObjectBuffer { GpuSdfObject sdfObjects[]; };
-layout(set = 0, binding = BINDING_PROXIMITY_NODES, scalar) readonly buffer ProximityNodeBuffer { BvhNode proximityNodes[]; };
-layout(set = 0, binding = BINDING_PROXIMITY_INDICES, scalar) readonly buffer ProximityIndexBuffer { uint proximityIndices[]; };
-layout(set = 0, binding = BINDING_INSTANCE_BOUNDS, scalar) readonly buffer InstanceBoundsBuffer { GpuBox instanceBounds[]; };
+layout(set = 0, binding = BINDING_GRID_VALUES, scalar) MELDRT_READONLY buffer GridValueBuffer { float gridValues[]; };
+layout(set = 0, binding = BINDING_SDF_OBJECTS, scalar) MELDRT_READONLY buffer SdfObjectBuffer { GpuSdfObject sdfObjects[]; };
+layout(set = 0, binding = BINDING_PROXIMITY_NODES, scalar) MELDRT_READONLY buffer ProximityNodeBuffer { BvhNode proximityNodes[]; };
+layout(set = 0, binding = BINDING_PROXIMITY_INDICES, scalar) MELDRT_READONLY buffer ProximityIndexBuffer { uint proximityIndices[]; };
+layout(set = 0, binding = BINDING_INSTANCE_BOUNDS, scalar) MELDRT_READONLY buffer InstanceBoundsBuffer { GpuBox instanceBounds[]; };
 
-layout(set = 0, binding = BINDING_BRICK_OBJECTS, scalar) readonly buffer BrickObjectBuffer { GpuBrickObject brickObjects[]; };
-layout(set = 0, binding = BINDING_BRICKS, scalar) readonly buffer BrickBuffer { GpuBrick bricks[]; };
-layout(set = 0, binding = BINDING_BRICK_SLOTS, scalar) readonly buffer BrickSlotBuffer { uint brickSlots[]; };
+layout(set = 0, binding = BINDING_BRICK_OBJECTS, scalar) MELDRT_READONLY buffer BrickObjectBuffer { GpuBrickObject brickObjects[]; };
+layout(set = 0, binding = BINDING_BRICKS, scalar) MELDRT_READONLY buffer BrickBuffer { GpuBrick bricks[]; };
+layout(set = 0, binding = BINDING_BRICK_SLOTS, scalar) MELDRT_READONLY buffer BrickSlotBuffer { uint brickSlots[]; };
 // Written by the update pass (brick_update.comp), read by the trace.
-layout(set = 0, binding = BINDING_BRICK_TEXELS, scalar) buffer BrickTexelBuffer { vec4 brickTexels[]; };
-layout(set = 0, binding = BINDING_BRICK_ACTIVE, scalar) buffer BrickActiveBuffer { uint brickActive[]; };
-layout(set = 0, binding = BINDING_BRICK_NODES, scalar) readonly buffer BrickNodeBuffer { BvhNode brickNodes[]; };
-layout(set = 0, binding = BINDING_BRICK_INDICES, scalar) readonly buffer BrickIndexBuffer { uint brickIndices[]; };
-layout(set = 0, binding = BINDING_BRICK_WORK, scalar) readonly buffer BrickWorkBuffer { GpuBrickWork brickWork[]; };
+layout(set = 0, binding = BINDING_BRICK_TEXELS, scalar) MELDRT_TRACE_READONLY buffer BrickTexelBuffer { vec4 brickTexels[]; };
+layout(set = 0, binding = BINDING_BRICK_ACTIVE, scalar) MELDRT_TRACE_READONLY buffer BrickActiveBuffer { uint brickActive[]; };
+layout(set = 0, binding = BINDING_BRICK_NODES, scalar) MELDRT_READONLY buffer BrickNodeBuffer { BvhNode brickNodes[]; };
+layout(set = 0, binding = BINDING_BRICK_INDICES, scalar) MELDRT_READONLY buffer BrickIndexBuffer { uint brickIndices[]; };
+layout(set = 0, binding = BINDING_BRICK_WORK, scalar) MELDRT_READONLY buffer BrickWorkBuffer { GpuBrickWork brickWork[]; };
 
 layout(push_constant, scalar) uniform PushConstants { FrameConstants frame; };
 
@@ -92,10 +103,41 @@ bool backendHybridTriangle(Ray ray, float tMin, float tMax, out TriangleHit hit)
 // each accepted hit is closer than the ones before, so the last one written is the closest.
 HybridHit g_hybridHit;
 
-// The traversal stages come in two builds so that none holds both intersection algorithms
-// (llvmpipe compiles the compute trace with both for minutes): MELDRT_BRICK_PIPELINE selects
-// Hybrid-B's bricks, otherwise sphere tracing (SDF-only, Hybrid-A, a hybrid's coarse sdf pass).
-#ifdef MELDRT_BRICK_PIPELINE
+#ifdef MELDRT_SPECIALIZED_TRACE
+// The contributors of the entry of g_hybridHit / of the closest SDF-only hit, gathered by its
+// intersection, so the shading need not walk the proximity BVH again (render_pixel.h).
+ContributorList g_contributors;
+#define MELDRT_SHADING_CONTRIBUTORS(entry) g_contributors
+
+// Compute backend (trace.comp): one shader specialised per pipeline (MELDRT_PIPELINE_OF is a
+// specialization constant), so each pipeline's build holds only its own intersection: none for
+// the triangle pipeline, sphere tracing for SDF-only / Hybrid-A, bricks for Hybrid-B. llvmpipe
+// compiles one build holding all of them for minutes.
+bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, out float tHit) {
+    tHit = tMax;
+    if (MELDRT_PIPELINE_OF(frame) == PIPELINE_TRIANGLE) return false; // no SDF entries
+    ContributorList list;
+    if (MELDRT_PIPELINE_OF(frame) == PIPELINE_SDF) {
+        if (!intersectSdfEntryList(frame, entry, worldRay, tMin, tMax, tHit, list)) return false;
+        g_contributors = list;
+        return true;
+    }
+    HybridHit h;
+    bool found;
+    if (MELDRT_PIPELINE_OF(frame) == PIPELINE_HYBRID_A) {
+        found = intersectHybridEntryList(frame, entry, worldRay, tMin, tMax, tHit, h, list);
+    } else {
+        found = intersectBrickEntryList(frame, entry, worldRay, tMin, tMax, tHit, h, list);
+    }
+    if (found) {
+        g_hybridHit = h;
+        g_contributors = list;
+    }
+    return found;
+}
+#elif defined(MELDRT_BRICK_PIPELINE)
+// The ray-tracing stages come in two builds so that none holds both intersection algorithms:
+// MELDRT_BRICK_PIPELINE selects Hybrid-B's bricks (bricks.rint), otherwise sphere tracing.
 bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, out float tHit) {
     HybridHit h;
     bool found = intersectBrickEntry(frame, entry, worldRay, tMin, tMax, tHit, h);

@@ -38,10 +38,14 @@ SHARED_INLINE float sampleGridInside(uint offset, uint n, IN(vec3) q) {
     uint y = min(uint(floor(g.y)), n - 2u);
     uint z = min(uint(floor(g.z)), n - 2u);
     vec3 f = g - vec3(float(x), float(y), float(z));
-    float c00 = mix(gridValueAt(offset, n, x, y, z), gridValueAt(offset, n, x + 1u, y, z), f.x);
-    float c10 = mix(gridValueAt(offset, n, x, y + 1u, z), gridValueAt(offset, n, x + 1u, y + 1u, z), f.x);
-    float c01 = mix(gridValueAt(offset, n, x, y, z + 1u), gridValueAt(offset, n, x + 1u, y, z + 1u), f.x);
-    float c11 = mix(gridValueAt(offset, n, x, y + 1u, z + 1u), gridValueAt(offset, n, x + 1u, y + 1u, z + 1u), f.x);
+    // The 8 corners, corner k at (x + (k & 1), y + (k >> 1 & 1), z + (k >> 2)); one fetch site.
+    float v[8];
+    SHARED_DONT_UNROLL for (uint k = 0u; k < 8u; ++k)
+        v[k] = gridValueAt(offset, n, x + (k & 1u), y + ((k >> 1u) & 1u), z + (k >> 2u));
+    float c00 = mix(v[0], v[1], f.x);
+    float c10 = mix(v[2], v[3], f.x);
+    float c01 = mix(v[4], v[5], f.x);
+    float c11 = mix(v[6], v[7], f.x);
     return mix(mix(c00, c10, f.y), mix(c01, c11, f.y), f.z);
 }
 
@@ -87,9 +91,13 @@ SHARED_INLINE vec3 objectFieldNormal(IN(GpuSdfObject) obj, IN(vec3) pObject, boo
     vec3 dx = vec3(h, 0.0f, 0.0f);
     vec3 dy = vec3(0.0f, h, 0.0f);
     vec3 dz = vec3(0.0f, 0.0f, h);
-    vec3 g = vec3(sampleGrid(grid.x, grid.y, pObject + dx) - sampleGrid(grid.x, grid.y, pObject - dx),
-                  sampleGrid(grid.x, grid.y, pObject + dy) - sampleGrid(grid.x, grid.y, pObject - dy),
-                  sampleGrid(grid.x, grid.y, pObject + dz) - sampleGrid(grid.x, grid.y, pObject - dz));
+    // Samples at pObject + dx, - dx, + dy, - dy, + dz, - dz, from one (inlined) call site.
+    float v[6];
+    SHARED_DONT_UNROLL for (uint i = 0u; i < 6u; ++i) {
+        vec3 step = i < 2u ? dx : (i < 4u ? dy : dz);
+        v[i] = sampleGrid(grid.x, grid.y, (i & 1u) == 0u ? pObject + step : pObject - step);
+    }
+    vec3 g = vec3(v[0] - v[1], v[2] - v[3], v[4] - v[5]);
     return sdfSafeNormalize(g, fallback);
 }
 

@@ -38,20 +38,30 @@ SHARED_INLINE bool clipToSdfEntry(IN(GpuInstance) inst, float blendRadius, IN(Ra
     return tEnter <= tExit;
 }
 
-SHARED_INLINE bool intersectSdfEntry(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
-                                     OUT(float) tHit) {
+// On a hit, list is the entry's contributors (gatherContributors(entry)), for the shading.
+SHARED_INLINE bool intersectSdfEntryList(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
+                                         OUT(float) tHit, OUT(ContributorList) list) {
     tHit = tMax;
+    list.count = 0u;
+    list.overflow = 0u;
     GpuInstance inst = fetchInstance(entry);
     float tEnter;
     float tExit;
     if (!clipToSdfEntry(inst, fc.blendRadius, worldRay, tMin, tMax, tEnter, tExit)) return false;
-    ContributorList list = gatherContributors(entry);
+    list = gatherContributors(entry);
     return sphereTrace(worldRay, tEnter, tExit, list, fc.blendOperator, fc.blendRadius, fc.useFineGrid != 0u, tHit);
 }
 
-// The shaded surface at an SDF hit: blended normal and colour of the entry's contributors.
-SHARED_INLINE SurfacePoint sdfSurface(IN(FrameConstants) fc, IN(Ray) ray, IN(TriangleHit) hit) {
-    ContributorList list = gatherContributors(hit.instanceIndex);
+SHARED_INLINE bool intersectSdfEntry(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
+                                     OUT(float) tHit) {
+    ContributorList list;
+    return intersectSdfEntryList(fc, entry, worldRay, tMin, tMax, tHit, list);
+}
+
+// The shaded surface at an SDF hit: blended normal and colour of the entry's contributors
+// (list = gatherContributors(hit.instanceIndex)).
+SHARED_INLINE SurfacePoint sdfSurfaceList(IN(FrameConstants) fc, IN(Ray) ray, IN(TriangleHit) hit,
+                                          IN(ContributorList) list) {
     SurfacePoint sp;
     sp.position = ray.origin + hit.t * ray.direction;
     FieldSample s = evalBlendedField(sp.position, list, fc.blendOperator, fc.blendRadius, fc.useFineGrid != 0u);
@@ -59,6 +69,10 @@ SHARED_INLINE SurfacePoint sdfSurface(IN(FrameConstants) fc, IN(Ray) ray, IN(Tri
     sp.shadingNormal = s.normal;
     sp.albedo = s.color;
     return sp;
+}
+
+SHARED_INLINE SurfacePoint sdfSurface(IN(FrameConstants) fc, IN(Ray) ray, IN(TriangleHit) hit) {
+    return sdfSurfaceList(fc, ray, hit, gatherContributors(hit.instanceIndex));
 }
 
 MELDRT_NAMESPACE_END

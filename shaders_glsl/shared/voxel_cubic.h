@@ -157,19 +157,30 @@ SHARED_INLINE bool voxelFirstRoot(IN(vec4) c, float t0, float t1, OUT(float) t) 
     p[3] = t1;
     float tol = VOXEL_CUBIC_REL_TOL * (t1 - t0);
     float fa = voxelCubicEval(c, t0);
+    // The first monotonic piece whose ends change sign is bisected after the loop: one call site
+    // of the bisection (shader compilers unroll this loop and would copy it three times).
+    bool bracketed = false;
+    float a = t0;
+    float b = t1;
+    bool aNegative = false;
     for (int i = 0; i < 3; ++i) {
-        float a = p[i];
-        float b = p[i + 1];
+        a = p[i];
+        b = p[i + 1];
         if (abs(fa) <= VOXEL_CUBIC_ZERO_EPS) {
             t = a;
             return true;
         }
         float fb = voxelCubicEval(c, b);
         if ((fa < 0.0f) != (fb < 0.0f)) {
-            t = voxelCubicBisect(c, a, b, fa < 0.0f, tol);
-            return true;
+            bracketed = true;
+            aNegative = fa < 0.0f;
+            break;
         }
         fa = fb;
+    }
+    if (bracketed) {
+        t = voxelCubicBisect(c, a, b, aNegative, tol);
+        return true;
     }
     if (abs(fa) <= VOXEL_CUBIC_ZERO_EPS) {
         t = t1;
