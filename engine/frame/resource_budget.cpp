@@ -5,6 +5,7 @@
 #include "frame/sdf_scene.h"
 #include "scene/json_fields.h"
 #include "sdf/brick_set.h"
+#include "sdf/sdf_cache.h"
 #include "shared/gpu_types.h"
 
 #include <unistd.h>
@@ -51,10 +52,19 @@ ResourceItem gridItem(const Scene& scene, const ResourceRequest& request) {
         if (obj.sdf.resolution > largest) { largest = obj.sdf.resolution; field = "objects." + obj.name + ".sdf.resolution"; }
     }
     ResourceItem item{"SDF grids", field, "", 0, 0, 0};
-    for (const auto& [mesh, res] : grids) item.deviceBytes += uint64_t(res) * res * res * sizeof(float);
+    uint32_t uncached = 0;
+    for (const auto& [mesh, res] : grids) {
+        uint64_t voxels = uint64_t(res) * res * res;
+        item.deviceBytes += voxels * sizeof(float);
+        std::error_code ec;
+        bool hit = !request.cacheDir.empty() &&
+                   std::filesystem::is_regular_file(
+                       meshSdfCacheFile(request.cacheDir, meshSdfCacheKey(scene.meshes[mesh], res, sdfGridBand(res))), ec);
+        if (!hit) item.gridVoxels += voxels, ++uncached;
+    }
     // The build holds the dense grid twice at its peak (OpenVDB's result and the flat copy).
     item.hostBytes = 2 * item.deviceBytes;
-    item.detail = std::to_string(grids.size()) + " dense grid(s)";
+    item.detail = std::to_string(grids.size()) + " dense grid(s), " + std::to_string(uncached) + " not in the cache";
     return item;
 }
 
@@ -243,6 +253,12 @@ ResourceEstimate estimateResources(const Scene& scene, const ResourceRequest& re
     return e;
 }
 
+uint64_t ResourceEstimate::gridVoxels() const {
+    uint64_t n = 0;
+    for (const ResourceItem& i : items) n += i.gridVoxels;
+    return n;
+}
+
 void checkResources(const Scene& scene, const ResourceRequest& request, const ResourceLimits& limits) {
     ResourceEstimate e = estimateResources(scene, request, limits);
     uint64_t hostLimit = limits.hostBytes ? limits.hostBytes : hostMemoryLimit();
@@ -254,6 +270,14 @@ void checkResources(const Scene& scene, const ResourceRequest& request, const Re
     if (host > hostLimit) overBudget(e, "host memory", host, hostLimit, +hostOf, "host-memory limit");
     if (limits.deviceBytes && e.deviceBytes() > limits.deviceBytes)
         overBudget(e, "device memory", e.deviceBytes(), limits.deviceBytes, +deviceOf, "device-memory budget");
+    if (e.gridVoxels() > limits.gridBuildVoxels) {
+        const ResourceItem& top = largest(e, [](const ResourceItem& i) { return i.gridVoxels; });
+        throw ResourceError("", top.field,
+                            "building the SDF grids that are not in the cache takes " + std::to_string(e.gridVoxels()) +
+                                " voxels (" + top.detail + "), more than the limit of " +
+                                std::to_string(limits.gridBuildVoxels) +
+                                " per run; lower sdf.resolution, or build them a few at a time (built grids are cached)");
+    }
     if (e.samples() > limits.buildSamples) {
         const ResourceItem& top = largest(e, samplesOf);
         throw ResourceError("", top.field,

@@ -8,6 +8,7 @@
 #include "scene/scene.h"
 
 #include <cstdint>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,8 @@ struct ResourceLimits {
     uint64_t deviceBytes = 0;          // 0: no device check (CPU-only callers)
     bool deviceIsHost = false;         // a CPU device (lavapipe): device memory is host memory too
     uint64_t buildSamples = 1ull << 28; // field evaluations to build Hybrid-B brick lattices
+    uint64_t gridBuildVoxels = 1ull << 28; // voxels of mesh grids not in the cache (OpenVDB builds
+                                           // about 3 M voxels/s on one core: ~100 s at the limit)
     uint32_t maxOverlap = 64;          // hybrid instances whose padded boxes hold one instance's centre
     uint32_t maxLatticeBricksPerAxis = 1023; // GpuBrick::coord has 10 bits per axis
 };
@@ -34,6 +37,7 @@ struct ResourceRequest {
     uint32_t width = 0, height = 0;
     uint32_t images = 1;    // frames held at once on the host (a contact sheet holds all)
     bool rt = false;        // ray-tracing backend: acceleration structures on the device
+    std::filesystem::path cacheDir; // the SDF grid cache: grids found there cost no build time
 };
 
 // One line of the estimate.
@@ -44,6 +48,7 @@ struct ResourceItem {
     uint64_t hostBytes = 0;
     uint64_t deviceBytes = 0;
     uint64_t samples = 0;   // field evaluations to build it
+    uint64_t gridVoxels = 0; // mesh-grid voxels to build (grids missing from the cache)
 };
 
 struct ResourceEstimate {
@@ -51,6 +56,7 @@ struct ResourceEstimate {
     uint64_t hostBytes() const;
     uint64_t deviceBytes() const;
     uint64_t samples() const;
+    uint64_t gridVoxels() const;
 };
 
 // Throws ResourceError (exit 2, naming field and sizes) for parameters no budget can hold: a

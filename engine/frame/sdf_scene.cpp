@@ -20,11 +20,9 @@ uint32_t primitiveKind(Primitive p) {
     return gpu::SDF_KIND_GRID;
 }
 
-// The band must reach past the model cube's 0.1 padding; beyond it OpenVDB's clamped value is
-// still a safe (under-estimating) sphere-tracing step.
-float bandFor(uint32_t resolution) { return 0.1f + 3.0f / float(resolution); }
-
 } // namespace
+
+float sdfGridBand(uint32_t resolution) { return 0.1f + 3.0f / float(resolution); }
 
 SdfSceneData buildSdfSceneData(const Scene& scene, const SdfGridNeeds& needs, const std::filesystem::path& cacheDir) {
     SdfSceneData data;
@@ -34,7 +32,7 @@ SdfSceneData buildSdfSceneData(const Scene& scene, const SdfGridNeeds& needs, co
         auto key = std::make_pair(meshIndex, resolution);
         auto it = offsets.find(key);
         if (it != offsets.end()) return it->second;
-        DenseGrid g = loadOrBuildMeshSdf(scene.meshes[meshIndex], resolution, bandFor(resolution), cacheDir);
+        DenseGrid g = loadOrBuildMeshSdf(scene.meshes[meshIndex], resolution, sdfGridBand(resolution), cacheDir);
         if (data.gridValues.size() + g.values.size() > 0xFFFFFFFFull) throw Error("SDF grids exceed 2^32 values");
         uint32_t offset = uint32_t(data.gridValues.size());
         data.gridValues.insert(data.gridValues.end(), g.values.begin(), g.values.end());

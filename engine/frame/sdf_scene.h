@@ -25,6 +25,11 @@ struct SdfGridNeeds {
     bool fine = false;   // SDF-only baseline: kFineGridResolution
 };
 
+// Narrow band (object units) of a mesh grid at this resolution: it must reach past the model
+// cube's 0.1 padding; beyond it OpenVDB's clamped value is still a safe (under-estimating)
+// sphere-tracing step. Part of the grid's cache key.
+float sdfGridBand(uint32_t resolution);
+
 // Builds (or loads from the cache in cacheDir) the grids the pipelines need. Primitives get
 // their analytic kind and no grid.
 SdfSceneData buildSdfSceneData(const Scene& scene, const SdfGridNeeds& needs, const std::filesystem::path& cacheDir);

@@ -394,6 +394,7 @@ ResourceRequest resourceRequest(const Context& ctx, const std::vector<FrameDesc>
     ResourceRequest r;
     r.rt = ctx.backend() == BackendKind::RayTracing;
     r.images = uint32_t(frames.size());
+    r.cacheDir = defaultSdfCacheDir();
     for (const FrameDesc& f : frames) {
         r.pipelines.push_back(f.pipeline);
         r.fineGrids |= needsFineGrids(f);

@@ -129,6 +129,11 @@ def cases():
                   render(scene("res256", [{"object": f"o{i}", "position": [float(i), 0, 0]} for i in range(300)], objs),
                          "--pipeline", "hybrid-b"), {2}, r"objects\.o0\.sdf\.resolution: building .* field samples", 400))
 
+    near = {"b": {"type": "hybrid", "primitive": "sphere", "sdf": {"resolution": 512}}}
+    c.append(Case("two spheres at sdf.resolution 512, hybrid-b (within the sample budget)",
+                  render(scene("res512", [{"object": "b"}, {"object": "b", "position": [0.85, 0, 0]}], near), "--pipeline",
+                         "hybrid-b", *SIZE), {0}, "wrote", 2500, 150))
+
     # --- parameters outside float precision ---
     c.append(Case("scale 1e30", render(scene("huge_scale", [{"object": "b", "scale": 1e30}])), {2}, "scale: must be within", 200))
     c.append(Case("scale 1e-30", render(scene("tiny_scale", [{"object": "b", "scale": 1e-30}])), {2}, "scale: must be within", 200))

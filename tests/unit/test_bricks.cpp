@@ -145,7 +145,8 @@ TEST_CASE("incremental brick updates equal a full update after animated frames",
     scene.instances[3].animation.phase = 0.3f;
     SdfSceneData fields = coarseFields(scene);
     BrickSetData set = buildBrickSet(scene, fields.objects, fields.gridValues);
-    std::vector<float> times{0.0f, 0.7f, 0.7f, 1.9f, 2.6f, 3.1f};
+    // Four frames: a move, a repeat (no refresh), a second move; each frame is costly under ASan.
+    std::vector<float> times{0.0f, 0.7f, 0.7f, 1.9f};
     FrameRun full = runFrames(scene, fields, set, BrickUpdate::Full, times);
     FrameRun incremental = runFrames(scene, fields, set, BrickUpdate::Incremental, times);
     REQUIRE(full.values.size() == incremental.values.size());

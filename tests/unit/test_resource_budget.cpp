@@ -240,3 +240,38 @@ TEST_CASE("an interrupt removes registered temporary files and ends the process 
     CHECK(WIFEXITED(status));
     CHECK(WEXITSTATUS(status) == 7);
 }
+
+TEST_CASE("grid builds count only grids missing from the cache, and are bounded", "[budget]") {
+    Scene s = primitiveScene(0, 0.1f);
+    s.objects[0].primitive = Primitive::None;
+    s.objects[0].sdf.resolution = 16;
+    Instance a;
+    s.instances = {a};
+    fs::path cache = fs::path(MELDRT_TEST_TMP) / "budget-grid-cache";
+    fs::remove_all(cache);
+    ResourceRequest r = request(PipelineKind::HybridA);
+    r.cacheDir = cache;
+    CHECK(estimateResources(s, r, {}).gridVoxels() == 16u * 16 * 16);
+    (void)buildSdfSceneData(s, {true, false}, cache); // builds and caches the grid
+    CHECK(estimateResources(s, r, {}).gridVoxels() == 0);
+    // Three meshes at 512^3, none cached: past the default limit of 2^28 voxels.
+    Scene big = primitiveScene(0, 0.1f);
+    for (int m = 0; m < 3; ++m) {
+        big.meshes.push_back(makeSphereMesh(0.1f + 0.1f * float(m)));
+        Object o = big.objects[0];
+        o.name = "m" + std::to_string(m);
+        o.primitive = Primitive::None;
+        o.meshIndex = uint32_t(big.meshes.size() - 1);
+        o.sdf.resolution = 512;
+        big.objects.push_back(o);
+        Instance in;
+        in.objectIndex = uint32_t(big.objects.size() - 1);
+        in.position.x = float(m);
+        big.instances.push_back(in);
+    }
+    ResourceError e = requireResourceError([&] { checkResources(big, r, {}); });
+    CHECK(contains(e.field(), ".sdf.resolution"));
+    CHECK(contains(e.what(), "not in the cache takes 402653184 voxels"));
+    big.instances.pop_back(); // two grids: exactly the limit
+    CHECK_NOTHROW(checkResources(big, r, {}));
+}
