@@ -189,6 +189,9 @@ int main(int argc, char** argv) {
     meldrt::installInterruptCleanup();
     try {
         return meldrt::run(argc, argv);
+    } catch (const meldrt::Interrupted& e) {
+        std::fprintf(stderr, "meldrt: %s; nothing was written\n", e.what());
+        return 128 + e.signal();
     } catch (const meldrt::UsageError& e) {
         std::fprintf(stderr, "meldrt: error: %s\n%s", e.what(), "Run 'meldrt --help' for usage.\n");
         return 2;

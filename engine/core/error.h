@@ -19,6 +19,17 @@ public:
     explicit NotImplementedError(const std::string& what) : Error(what + ": not implemented yet") {}
 };
 
+// The run was interrupted (SIGINT, SIGTERM, SIGHUP) while interrupts were deferred; main exits
+// with 128 + the signal number, as a shell reports a process ended by that signal.
+class Interrupted : public std::runtime_error {
+public:
+    explicit Interrupted(int signal) : std::runtime_error("interrupted by signal " + std::to_string(signal)), signal_(signal) {}
+    int signal() const { return signal_; }
+
+private:
+    int signal_;
+};
+
 // Invalid user input. what() reads "FILE: FIELD: message" (FIELD omitted when empty).
 class InputError : public Error {
 public:

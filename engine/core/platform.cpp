@@ -1,5 +1,7 @@
 #include "core/platform.h"
 
+#include "core/error.h"
+
 #include <atomic>
 #include <cerrno>
 #include <csignal>
@@ -105,5 +107,8 @@ DeferredInterrupts::DeferredInterrupts() { ++g_deferred; }
 DeferredInterrupts::~DeferredInterrupts() { --g_deferred; }
 bool interruptRequested() { return g_signal != 0; }
 int interruptSignal() { return int(g_signal); }
+void throwIfInterrupted() {
+    if (g_signal != 0) throw Interrupted(int(g_signal));
+}
 
 } // namespace meldrt

@@ -43,6 +43,7 @@ public:
     DeferredInterrupts& operator=(const DeferredInterrupts&) = delete;
 };
 bool interruptRequested();
+void throwIfInterrupted(); // throws Interrupted once a deferred interrupt has arrived
 int interruptSignal(); // the signal that was received (0: none)
 
 } // namespace meldrt

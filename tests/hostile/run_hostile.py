@@ -168,6 +168,9 @@ def cases():
     for p in ["sdf-only", "hybrid-a", "hybrid-b"]:
         c.append(Case(f"camera inside a hybrid sphere, {p}", render(scene("inside_" + p, [{"object": "s"}], sphere, **inside),
                                                                   "--pipeline", p, *SIZE), {0}, "wrote", 1500, 120))
+        c.append(Case(f"camera inside a hybrid sphere, {p}, compute", render(scene("inside_c_" + p, [{"object": "s"}], sphere, **inside),
+                                                                             "--pipeline", p, "--backend", "compute", *SIZE),
+                      {0}, "wrote", 1500, 240))
     suz = {"m": {"type": "hybrid", "mesh": "suzanne"}}
     c.append(Case("camera inside Suzanne, hybrid-b",
                   render(write("inside_mesh.json", json.dumps({"camera": {"position": [0, 0, 0], "target": [0, 0, 1]},
