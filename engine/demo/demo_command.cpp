@@ -277,7 +277,21 @@ private:
                 std::fprintf(stderr, "meldrt: demo: swapchain %ux%u\n", extent.width, extent.height);
             shownExtent = extent;
             FrameDesc desc = frameDesc(extent);
-            AovImage image = session_.renderer->render(desc);
+            AovImage image;
+            try {
+                image = session_.renderer->render(desc);
+            } catch (const ResourceError& e) {
+                // A switch took the scene past a budget: say so and fall back to triangles
+                // (which fit: the session started), instead of ending the demo.
+                if (desc.pipeline == PipelineKind::Triangle) throw;
+                setStatus(std::string("pipeline ") + toString(desc.pipeline) + " over budget; back to triangle");
+                std::fprintf(stderr, "meldrt: demo: %s\n", e.what());
+                pipeline_ = PipelineKind::Triangle;
+                pass_ = PassView::Composite;
+                session_.renderer.reset(); // its half-built data goes too
+                session_.renderer = std::make_unique<Renderer>(*session_.ctx, scene_);
+                continue;
+            }
             if (pass_ == PassView::Source) applySourceMask(image);
             std::vector<uint8_t> rgba = toRgba8(image, extent);
 

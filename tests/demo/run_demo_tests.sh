@@ -110,6 +110,12 @@ for status in "pass view: source" "pipeline( hybrid-b: not implemented yet|: hyb
   grep -qE "$status" <<<"$last_output" || fail "switch run: no '$status'"
 done
 
+# --- a pipeline over the device budget falls back to triangles instead of ending the demo ---
+expect 0 "over budget; back to triangle" env MELDRT_DEVICE_MEMORY_LIMIT_MB=24 "$meldrt" demo "$scene" --pipeline hybrid-b \
+  --frames 5 --size $size --screenshot "$tmp/budget.png"
+grep -q "brick slots" <<<"$last_output" || fail "budget fallback: no budget message"
+[ -s "$tmp/budget.png" ] || fail "budget fallback: no screenshot"
+
 # --- Ctrl-C: SIGINT ends the loop cleanly ---
 timeout 120 "$meldrt" demo "$scene" --size $size > "$tmp/sigint.log" 2>&1 &
 demo_pid=$!
