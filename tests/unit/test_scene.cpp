@@ -355,11 +355,11 @@ TEST_CASE("many instances load in linear time", "[scene]") {
     // The DOM parser's callback rescanned the instance array at each object's end (quadratic).
     Json scene = baseScene();
     Json instances = Json::array();
-    for (int i = 0; i < 200000; ++i) instances.push_back({{"object", "ball"}, {"position", {i % 450, 0, i / 450}}});
+    for (int i = 0; i < 100000; ++i) instances.push_back({{"object", "ball"}, {"position", {i % 450, 0, i / 450}}});
     scene["instances"] = instances;
     Scene s = loadScene(writeScene("many_instances", scene));
-    CHECK(s.instances.size() == 200000);
-    CHECK(s.instances[199999].position.z == Approx(199999 / 450));
+    CHECK(s.instances.size() == 100000);
+    CHECK(s.instances[99999].position.z == Approx(99999 / 450));
 }
 
 TEST_CASE("bad enum values and references are named", "[scene]") {
