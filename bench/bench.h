@@ -43,6 +43,14 @@ struct BenchOptions {
     bool quick = false, thesis = false, validation = false, help = false;
     std::string preset = "default"; // default | quick | thesis
     std::string commandLine;        // as typed, for the report
+    // --cold-start: only the cold-start table (see cold_start.h), into its own default folder.
+    bool coldStart = false;
+    std::filesystem::path coldStartBinary;   // default: this binary
+    std::filesystem::path coldStartScene;    // default: the source tree's scenes/default.json
+    std::filesystem::path coldStartBaseline; // default: the source tree's bench/cold_start_baseline.csv
+    std::string coldStartLabel = "this build";
+    std::vector<std::string> coldStartPipelines{"triangle", "sdf-only", "hybrid-a", "hybrid-b"};
+    bool outGiven = false, backendGiven = false;
 };
 
 extern const char* kBenchHelp;

@@ -2,6 +2,7 @@
 // method and count so memory and timings are that method's alone, and writes the report
 // folder through a temporary sibling that is renamed into place at the end.
 #include "bench.h"
+#include "cold_start.h"
 
 #include "cli/commands.h"
 #include "cli/options.h"
@@ -318,6 +319,28 @@ int runBenchCommand(int argc, char** argv) {
     tmp += ".tmp-" + std::to_string(currentProcessId());
     std::filesystem::remove_all(tmp);
     std::filesystem::create_directories(tmp);
+
+    if (o.coldStart) {
+        auto started = std::chrono::steady_clock::now();
+        try {
+            std::vector<ColdStartRow> rows = runColdStart(o, tmp, "meldrt");
+            std::vector<ColdStartRow> baseline = readColdStartCsv(o.coldStartBaseline);
+            writeColdStartCsv(rows, tmp / "cold_start.csv");
+            std::ofstream md(tmp / "REPORT.md");
+            md << "# MeldRT cold start\n\nCommand: `" << o.commandLine << "`. Started " << utcNow() << ".\n\n"
+               << coldStartMarkdown(rows, baseline, o.coldStartBaseline.filename().string());
+            if (!md) throw Error("cannot write REPORT.md");
+            md.close();
+            publish(tmp, out);
+        } catch (...) {
+            std::error_code ec;
+            std::filesystem::remove_all(tmp, ec);
+            throw;
+        }
+        std::fprintf(stderr, "[bench] wrote %s (%.1f s)\n", out.string().c_str(),
+                     std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
+        return 0;
+    }
 
     BenchReport report;
     report.options = o;

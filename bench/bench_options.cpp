@@ -35,7 +35,20 @@ const char* kBenchHelp =
     "  --static-only        only the static variant\n"
     "  --model PATH         glTF of the monkey (default: the source tree's scenes/assets/suzanne.glb)\n"
     "  --out DIR            report folder, replaced atomically (default bench/results/latest)\n"
-    "  --validation         enable the Vulkan validation layer; any message fails the run\n";
+    "  --validation         enable the Vulkan validation layer; any message fails the run\n"
+    "\n"
+    "Cold start (instead of the sweep):\n"
+    "  --cold-start         for each backend x pipeline, time a child `meldrt render` of the default\n"
+    "                       scene with an empty private MESA_SHADER_CACHE_DIR: its first frame (the\n"
+    "                       --stats wall time, shader compilation included) and the rest (setup).\n"
+    "                       Writes REPORT.md and cold_start.csv to --out (default\n"
+    "                       bench/results/cold-start); --backend defaults to all\n"
+    "  --pipelines LIST     with --cold-start: triangle, sdf-only, hybrid-a, hybrid-b (default all)\n"
+    "  --cold-start-binary PATH   meldrt binary the children run (default: this one), e.g. an old build\n"
+    "  --cold-start-label TEXT    names the measured build in the CSV (default 'this build')\n"
+    "  --cold-start-scene PATH    scene (default: the source tree's scenes/default.json)\n"
+    "  --baseline PATH      cold-start CSV shown as 'before' (default: the source tree's\n"
+    "                       bench/cold_start_baseline.csv; a missing file shows no before column)\n";
 
 const std::vector<MethodInfo>& allMethods() {
     static const std::vector<MethodInfo> m = {
@@ -86,6 +99,8 @@ BenchOptions parseBenchOptions(int argc, char** argv) {
     BenchOptions o;
     o.validation = validationRequestedByEnvironment();
     o.model = std::filesystem::path(MELDRT_SOURCE_DIR) / "scenes/assets/suzanne.glb";
+    o.coldStartScene = std::filesystem::path(MELDRT_SOURCE_DIR) / "scenes/default.json";
+    o.coldStartBaseline = std::filesystem::path(MELDRT_SOURCE_DIR) / "bench/cold_start_baseline.csv";
     o.commandLine = "meldrt";
     for (int i = 0; i < argc; ++i) o.commandLine += std::string(" ") + argv[i];
 
@@ -153,6 +168,7 @@ BenchOptions parseBenchOptions(int argc, char** argv) {
             }
         } else if (a == "--backend") {
             o.backend = value();
+            o.backendGiven = true;
             if (o.backend != "auto" && o.backend != "rt" && o.backend != "compute" && o.backend != "all")
                 throw UsageError("--backend: expected auto, rt, compute or all, got '" + o.backend + "'");
         } else if (a == "--animated-only") animatedOnly = true;
@@ -160,9 +176,32 @@ BenchOptions parseBenchOptions(int argc, char** argv) {
         else if (a == "--model") o.model = value();
         else if (a == "--out") {
             o.out = value();
+            o.outGiven = true;
             if (o.out.empty()) throw UsageError("--out: empty path");
         } else if (a == "--validation") o.validation = true;
+        else if (a == "--cold-start") o.coldStart = true;
+        else if (a == "--cold-start-binary") o.coldStartBinary = value();
+        else if (a == "--cold-start-label") o.coldStartLabel = value();
+        else if (a == "--cold-start-scene") o.coldStartScene = value();
+        else if (a == "--baseline") o.coldStartBaseline = value();
+        else if (a == "--pipelines") {
+            std::string v = value();
+            o.coldStartPipelines.clear();
+            for (const std::string& s : splitList(v)) {
+                if (s != "triangle" && s != "sdf-only" && s != "hybrid-a" && s != "hybrid-b")
+                    throw UsageError("--pipelines: unknown pipeline '" + s +
+                                     "' (expected triangle, sdf-only, hybrid-a, hybrid-b)");
+                if (std::find(o.coldStartPipelines.begin(), o.coldStartPipelines.end(), s) != o.coldStartPipelines.end())
+                    throw UsageError("--pipelines: '" + s + "' given twice");
+                o.coldStartPipelines.push_back(s);
+            }
+        }
         else throw UsageError("bench: unknown option '" + a + "'");
+    }
+    if (o.coldStart) {
+        if (quick || thesis) throw UsageError("bench: --cold-start excludes --quick and --thesis");
+        if (!o.outGiven) o.out = "bench/results/cold-start";
+        if (!o.backendGiven) o.backend = "all";
     }
     if (animatedOnly && staticOnly) throw UsageError("bench: --animated-only and --static-only exclude each other");
     if (animatedOnly) o.variants = {Variant::Animated};

@@ -109,6 +109,42 @@ check(p.returncode == 2, "missing model exited %d, expected 2" % p.returncode)
 check(not os.path.exists(os.path.join(work, "bad")), "a failed run left a report folder")
 p = run("--help")
 check(p.returncode == 0 and "--quick" in p.stdout, "bench --help")
+check("--cold-start" in p.stdout, "bench --help does not describe --cold-start")
+
+# --cold-start with one case (a child render with an empty shader cache): files, CSV row, table.
+cold = os.path.join(work, "cold")
+baseline = os.path.join(work, "baseline.csv")
+with open(baseline, "w") as f:
+    f.write("label,backend,pipeline,status,first_frame_s,setup_s,process_s,process_cpu_s,load_average,measured_utc,binary\n")
+    f.write("old,compute,triangle,ok,59.00,1.00,60.00,61.00,2.0 2.0 2.0,2026-01-01 00:00:00 UTC,/old/meldrt\n")
+p = run("--cold-start", "--backend", "compute", "--pipelines", "triangle", "--baseline", baseline, "--out", cold)
+check(p.returncode == 0, "bench --cold-start exited %d:\n%s" % (p.returncode, p.stderr))
+if p.returncode == 0:
+    for f in ["REPORT.md", "cold_start.csv", os.path.join("cold-start-logs", "compute-triangle.log")]:
+        check(os.path.isfile(os.path.join(cold, f)), "cold start: " + f + " missing")
+    with open(os.path.join(cold, "cold_start.csv")) as f:
+        rows = list(csv.DictReader(f))
+    check(len(rows) == 1, "cold start: %d CSV rows, expected 1" % len(rows))
+    if rows:
+        r = rows[0]
+        check(r["backend"] == "compute" and r["pipeline"] == "triangle", "cold start: wrong case " + str(r))
+        check(r["status"] == "ok", "cold start: status " + r["status"])
+        for k in ["first_frame_s", "setup_s", "process_s", "process_cpu_s"]:
+            try:
+                float(r[k])
+            except ValueError:
+                check(False, "cold start: %s is not a number: %r" % (k, r[k]))
+    with open(os.path.join(cold, "REPORT.md")) as f:
+        md = f.read()
+    check("## Cold start" in md, "cold start: REPORT.md has no Cold start section")
+    check("first frame before (s)" in md and "59.00" in md, "cold start: baseline not shown beside the run")
+for args in [["--cold-start", "--pipelines", "hybrid-c"], ["--cold-start", "--quick"],
+             ["--cold-start", "--pipelines", "triangle,triangle"]]:
+    p = run(*args, "--out", os.path.join(work, "bad"))
+    check(p.returncode == 2, "bench %s exited %d, expected 2" % (" ".join(args), p.returncode))
+p = run("--cold-start", "--cold-start-binary", os.path.join(work, "no-such-meldrt"), "--out", os.path.join(work, "bad"))
+check(p.returncode == 2, "missing --cold-start-binary exited %d, expected 2" % p.returncode)
+check(not os.path.exists(os.path.join(work, "bad")), "a failed cold start left a report folder")
 
 if failures:
     print("%d failure(s)" % len(failures), file=sys.stderr)
