@@ -174,10 +174,14 @@ private:
                          const MemoryStats& before) {
         RunResult res;
         auto warm = Clock::now();
-        for (int i = -int(o_.warmup); i < 0; ++i) r.renderFrame(makeDesc(m, o_, frameTime(o_, v, i)));
+        for (int i = -int(o_.warmup); i < 0; ++i) {
+            throwIfInterrupted(); // ^C stops at a frame boundary; the caller removes the folder
+            r.renderFrame(makeDesc(m, o_, frameTime(o_, v, i)));
+        }
         res.warmupSeconds = secondsSince(warm);
         std::vector<double> ft, wall, tlas, bricks, trace, ibvh, prox, upd;
         for (uint32_t i = 0; i < o_.frames; ++i) {
+            throwIfInterrupted();
             r.renderFrame(makeDesc(m, o_, frameTime(o_, v, int(i))));
             const FrameStats& s = r.lastStats();
             res.gpuTimestamps = s.gpuTimestamps;
@@ -229,6 +233,7 @@ private:
                 auto start = Clock::now();
                 try {
                     MemoryStats before = ctx.memoryStats();
+                    checkRenderResources(ctx, scene, {makeDesc(m, o_, tq)});
                     Renderer r(ctx, scene);
                     double ctorSeconds = secondsSince(start);
                     res = timeMethod(ctx, scene, m, v, r, before);
@@ -243,6 +248,13 @@ private:
                     res.missing = true;
                     res.missingReason = e.what();
                     std::fprintf(stderr, "missing (%s)\n", e.what());
+                } catch (const ResourceError& e) {
+                    // Over this machine's budget: reported as missing with the reason, and the
+                    // sweep goes on (a larger count must not take the whole report down).
+                    res = RunResult{};
+                    res.missing = true;
+                    res.missingReason = std::string("over budget: ") + e.message();
+                    std::fprintf(stderr, "missing (%s)\n", res.missingReason.c_str());
                 }
             }
             res.backend = backend;
@@ -319,6 +331,9 @@ int runBenchCommand(int argc, char** argv) {
     tmp += ".tmp-" + std::to_string(currentProcessId());
     std::filesystem::remove_all(tmp);
     std::filesystem::create_directories(tmp);
+    // SIGINT/SIGTERM/SIGHUP only set a flag from here on: the sweep stops at the next frame and
+    // the catch blocks below remove the temporary folder; the output folder is never touched.
+    DeferredInterrupts deferInterrupts;
 
     if (o.coldStart) {
         auto started = std::chrono::steady_clock::now();

@@ -9,7 +9,10 @@
 #include "core/error.h"
 #include "core/platform.h"
 
+#include <sys/wait.h>
+
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
@@ -150,7 +153,13 @@ std::vector<ColdStartRow> runColdStart(const BenchOptions& o, const std::filesys
             r.loadAverage = loadAverageNow();
             r.measuredUtc = utcNowString();
             auto start = std::chrono::steady_clock::now();
+            throwIfInterrupted();
             int rc = std::system(cmd.c_str());
+            // system() ignores SIGINT while it waits; a child ended by ^C (same process group)
+            // or an interrupt of ours stops the sweep, and the caller removes its folder.
+            if (rc != -1 && WIFSIGNALED(rc) && (WTERMSIG(rc) == SIGINT || WTERMSIG(rc) == SIGTERM))
+                throw Interrupted(WTERMSIG(rc));
+            throwIfInterrupted();
             r.processS = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
             std::ifstream in(log);
             std::stringstream text;

@@ -278,12 +278,32 @@ def interrupt_cases():
             problems.append("output file exists after the interrupt")
         if leftovers(d):
             problems.append("temporary files left: " + ", ".join(leftovers(d)))
-        results.append((name, problems, rss, secs))
+        results.append((name, problems, rss, secs, 3000, 120))
 
     signal_case("SIGINT while rendering", signal.SIGINT, False, "960x540", os.path.join(SRC, "scenes/default.json"),
                 ["--pipeline", "sdf-only"])
     signal_case("SIGTERM while the EXR is written", signal.SIGTERM, True, "3840x2160")
     signal_case("SIGHUP while the EXR is written", signal.SIGHUP, True, "3840x2160")
+
+    # The bench stops at the next frame, removes its temporary folder and exits 128 + signal.
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        d = os.path.join(TMP, f"bench_{int(sig)}")
+        os.makedirs(d)
+        out = os.path.join(d, "report")
+        sent = []
+
+        def poll(proc, elapsed):
+            if not sent and elapsed > 3.0:
+                proc.send_signal(sig)
+                sent.append(elapsed)
+
+        rc, output, rss, secs, killed = run([MELDRT, "bench", "--quick", "--out", out], 3000, 300, on_poll=poll)
+        problems = [killed] if killed else []
+        if rc != 128 + sig:
+            problems.append(f"exit {rc}, want {128 + sig}: {output.strip()[-300:]}")
+        if os.listdir(d):
+            problems.append("left behind: " + ", ".join(os.listdir(d)))
+        results.append((f"bench --quick, {signal.Signals(sig).name} after 3 s", problems, rss, secs, 3000, 300))
 
     # Full disk. (A file-size limit, ulimit -f, cannot stand in for it: lavapipe backs device
     # memory with memfd files, so the limit breaks the device itself, not our write.)
@@ -298,7 +318,7 @@ def interrupt_cases():
                 problems.append(f"exit {rc}, want 1 with 'cannot write': {output.strip()[-200:]}")
             if os.listdir(d):
                 problems.append("files left: " + ", ".join(os.listdir(d)))
-            results.append(("full disk (1 MiB tmpfs)", problems, rss, secs))
+            results.append(("full disk (1 MiB tmpfs)", problems, rss, secs, 3000, 120))
         finally:
             subprocess.run(["umount", d])
     else:
@@ -343,8 +363,8 @@ def main():
         else:
             passed += 1
     if not FILTER or "interrupt" in FILTER or "disk" in FILTER:
-        for name, problems, rss, secs in interrupt_cases():
-            print(f"{name[:58]:58} {'':>4} {rss:>6} MB {3000:>6} {secs:>6.1f}s {120:>5}")
+        for name, problems, rss, secs, rss_cap, time_cap in interrupt_cases():
+            print(f"{name[:58]:58} {'':>4} {rss:>6} MB {rss_cap:>6} {secs:>6.1f}s {time_cap:>5}")
             if problems:
                 failed += 1
                 print("  FAIL: " + "; ".join(problems))
