@@ -123,7 +123,7 @@ def cases():
                                                        "hybrid-b"), {2}, "blend.radius: .*brick lattice of .* bricks per axis", 300))
     many = scene("many", [{"object": "b", "position": [float(i % 450), 0.0, float(i // 450)]} for i in range(200000)])
     c.append(Case("200000 hybrid instances, hybrid-b", render(many, "--pipeline", "hybrid-b", *SIZE), {2},
-                  "many.json: .*(device-memory budget|host-memory limit)", 9000, 150))
+                  "many.json: instances: Hybrid-B needs more than .* brick slots .*(device-memory budget|maxBufferSize)", 1500, 150))
     objs = {f"o{i}": {"type": "hybrid", "primitive": "box", "sdf": {"resolution": 256}} for i in range(300)}
     c.append(Case("300 objects at sdf.resolution 256, hybrid-b",
                   render(scene("res256", [{"object": f"o{i}", "position": [float(i), 0, 0]} for i in range(300)], objs),
