@@ -56,11 +56,12 @@ SHARED_INLINE vec4 brickCornerTexel(uint slot, IN(uvec3) cell, uint k) {
     return fetchBrickTexel(brickTexelIndex(slot, cell.x + (k & 1u), cell.y + ((k >> 1u) & 1u), cell.z + (k >> 2u)));
 }
 
+// Straight-line reads: this runs at every DDA step (a loop here cost run time, not compile time).
 SHARED_INLINE void brickVoxelCorners(uint slot, IN(uvec3) cell, float invVoxel, OUT(vec4) lo, OUT(vec4) hi) {
-    float v[8];
-    SHARED_DONT_UNROLL for (uint k = 0u; k < 8u; ++k) v[k] = brickCornerTexel(slot, cell, k).w;
-    lo = vec4(v[0], v[1], v[2], v[3]) * invVoxel;
-    hi = vec4(v[4], v[5], v[6], v[7]) * invVoxel;
+    lo = vec4(brickCornerTexel(slot, cell, 0u).w, brickCornerTexel(slot, cell, 1u).w, brickCornerTexel(slot, cell, 2u).w,
+              brickCornerTexel(slot, cell, 3u).w) * invVoxel;
+    hi = vec4(brickCornerTexel(slot, cell, 4u).w, brickCornerTexel(slot, cell, 5u).w, brickCornerTexel(slot, cell, 6u).w,
+              brickCornerTexel(slot, cell, 7u).w) * invVoxel;
 }
 
 // The ray in brick-voxel space ([0, 9]^3 is the brick), not renormalised, so its t is the world

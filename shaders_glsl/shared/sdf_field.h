@@ -38,14 +38,12 @@ SHARED_INLINE float sampleGridInside(uint offset, uint n, IN(vec3) q) {
     uint y = min(uint(floor(g.y)), n - 2u);
     uint z = min(uint(floor(g.z)), n - 2u);
     vec3 f = g - vec3(float(x), float(y), float(z));
-    // The 8 corners, corner k at (x + (k & 1), y + (k >> 1 & 1), z + (k >> 2)); one fetch site.
-    float v[8];
-    SHARED_DONT_UNROLL for (uint k = 0u; k < 8u; ++k)
-        v[k] = gridValueAt(offset, n, x + (k & 1u), y + ((k >> 1u) & 1u), z + (k >> 2u));
-    float c00 = mix(v[0], v[1], f.x);
-    float c10 = mix(v[2], v[3], f.x);
-    float c01 = mix(v[4], v[5], f.x);
-    float c11 = mix(v[6], v[7], f.x);
+    // Straight-line reads: this runs at every sphere-tracing step, and a loop of reads here cost
+    // run time without making llvmpipe's compile measurably shorter.
+    float c00 = mix(gridValueAt(offset, n, x, y, z), gridValueAt(offset, n, x + 1u, y, z), f.x);
+    float c10 = mix(gridValueAt(offset, n, x, y + 1u, z), gridValueAt(offset, n, x + 1u, y + 1u, z), f.x);
+    float c01 = mix(gridValueAt(offset, n, x, y, z + 1u), gridValueAt(offset, n, x + 1u, y, z + 1u), f.x);
+    float c11 = mix(gridValueAt(offset, n, x, y + 1u, z + 1u), gridValueAt(offset, n, x + 1u, y + 1u, z + 1u), f.x);
     return mix(mix(c00, c10, f.y), mix(c01, c11, f.y), f.z);
 }
 
