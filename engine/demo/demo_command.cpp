@@ -290,7 +290,9 @@ private:
                 pass_ = PassView::Composite;
                 session_.renderer.reset(); // its half-built data goes too
                 session_.renderer = std::make_unique<Renderer>(*session_.ctx, scene_);
-                continue;
+                // The swapchain image is acquired already: present the fallback in its place.
+                desc = frameDesc(extent);
+                image = session_.renderer->render(desc);
             }
             if (pass_ == PassView::Source) applySourceMask(image);
             std::vector<uint8_t> rgba = toRgba8(image, extent);
