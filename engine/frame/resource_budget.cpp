@@ -212,31 +212,25 @@ template <class Get> const ResourceItem& largest(const ResourceEstimate& e, Get 
 
 } // namespace
 
+uint64_t megabytesFromEnvironment(const char* name) {
+    const char* env = std::getenv(name);
+    if (!env) return 0;
+    char* end = nullptr;
+    unsigned long long mb = std::strtoull(env, &end, 10);
+    if (end && *end == '\0' && mb > 0 && mb < (1ull << 40)) return uint64_t(mb) << 20;
+    throw InputError(name, "", "must be a positive integer (MiB), got \"" + std::string(env) + "\"");
+}
+
 uint64_t hostMemoryLimit() {
-    if (const char* env = std::getenv("MELDRT_HOST_MEMORY_LIMIT_MB")) {
-        char* end = nullptr;
-        unsigned long long mb = std::strtoull(env, &end, 10);
-        if (end && *end == '\0' && mb > 0 && mb < (1ull << 40)) return uint64_t(mb) << 20;
-        throw InputError("MELDRT_HOST_MEMORY_LIMIT_MB", "", "must be a positive integer (MiB), got \"" + std::string(env) + "\"");
-    }
+    if (uint64_t bytes = megabytesFromEnvironment("MELDRT_HOST_MEMORY_LIMIT_MB")) return bytes;
     long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGE_SIZE);
     if (pages <= 0 || page <= 0) return uint64_t(8) << 30;
     return uint64_t(pages) * uint64_t(page) / 4 * 3;
 }
 
-uint64_t ResourceEstimate::hostBytes() const {
+uint64_t ResourceEstimate::total(uint64_t ResourceItem::*field) const {
     uint64_t n = 0;
-    for (const ResourceItem& i : items) n += i.hostBytes;
-    return n;
-}
-uint64_t ResourceEstimate::deviceBytes() const {
-    uint64_t n = 0;
-    for (const ResourceItem& i : items) n += i.deviceBytes;
-    return n;
-}
-uint64_t ResourceEstimate::samples() const {
-    uint64_t n = 0;
-    for (const ResourceItem& i : items) n += i.samples;
+    for (const ResourceItem& i : items) n += i.*field;
     return n;
 }
 
@@ -251,12 +245,6 @@ ResourceEstimate estimateResources(const Scene& scene, const ResourceRequest& re
     }
     if (uses(request, PipelineKind::HybridB)) e.items.push_back(latticeItem(scene, limits));
     return e;
-}
-
-uint64_t ResourceEstimate::gridVoxels() const {
-    uint64_t n = 0;
-    for (const ResourceItem& i : items) n += i.gridVoxels;
-    return n;
 }
 
 void checkResources(const Scene& scene, const ResourceRequest& request, const ResourceLimits& limits) {

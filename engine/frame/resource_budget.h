@@ -30,6 +30,10 @@ struct ResourceLimits {
 // 3/4 of physical memory, or MELDRT_HOST_MEMORY_LIMIT_MB when set (a positive integer).
 uint64_t hostMemoryLimit();
 
+// The environment variable `name` as MiB, in bytes; 0 when unset. Throws InputError(name) when
+// it is not a positive integer.
+uint64_t megabytesFromEnvironment(const char* name);
+
 // What a run renders: every pipeline it will use (a --pass all run uses several), one image size.
 struct ResourceRequest {
     std::vector<PipelineKind> pipelines;
@@ -53,10 +57,11 @@ struct ResourceItem {
 
 struct ResourceEstimate {
     std::vector<ResourceItem> items;
-    uint64_t hostBytes() const;
-    uint64_t deviceBytes() const;
-    uint64_t samples() const;
-    uint64_t gridVoxels() const;
+    uint64_t total(uint64_t ResourceItem::*field) const; // summed over items
+    uint64_t hostBytes() const { return total(&ResourceItem::hostBytes); }
+    uint64_t deviceBytes() const { return total(&ResourceItem::deviceBytes); }
+    uint64_t samples() const { return total(&ResourceItem::samples); }
+    uint64_t gridVoxels() const { return total(&ResourceItem::gridVoxels); }
 };
 
 // Throws ResourceError (exit 2, naming field and sizes) for parameters no budget can hold: a

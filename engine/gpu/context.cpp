@@ -135,13 +135,8 @@ uint64_t queryDeviceBudget(VkPhysicalDevice pd, const VkPhysicalDeviceMemoryProp
         uint64_t bytes = hasBudget && budget.heapBudget[h] > 0 ? budget.heapBudget[h] : mem.memoryHeaps[h].size / 10 * 9;
         best = std::max(best, bytes);
     }
-    if (const char* env = std::getenv("MELDRT_DEVICE_MEMORY_LIMIT_MB")) {
-        char* end = nullptr;
-        unsigned long long mb = std::strtoull(env, &end, 10);
-        if (!end || *end != '\0' || mb == 0 || mb >= (1ull << 40))
-            throw InputError("MELDRT_DEVICE_MEMORY_LIMIT_MB", "", "must be a positive integer (MiB), got \"" + std::string(env) + "\"");
-        best = best ? std::min<uint64_t>(best, uint64_t(mb) << 20) : uint64_t(mb) << 20;
-    }
+    if (uint64_t limit = megabytesFromEnvironment("MELDRT_DEVICE_MEMORY_LIMIT_MB"))
+        best = best ? std::min(best, limit) : limit;
     return best;
 }
 
