@@ -6,6 +6,7 @@
 //   3. tinygltf itself (its errors become InputErrors);
 //   4. semantic checks on the parsed model (indices, bounds, strides, node tree) as it is read.
 #include "scene/gltf_import.h"
+#include "scene/json_limits.h"
 
 #include "core/error.h"
 
@@ -101,27 +102,8 @@ std::string_view checkGlb(const Source& src, const std::vector<unsigned char>& b
     return json;
 }
 
-// Bounds nesting before any recursive JSON code runs (strings are skipped, escapes honoured).
-void checkJsonDepth(const Source& src, std::string_view text) {
-    int depth = 0;
-    bool inString = false, escaped = false;
-    for (char c : text) {
-        if (inString) {
-            if (escaped) escaped = false;
-            else if (c == '\\') escaped = true;
-            else if (c == '"') inString = false;
-        } else if (c == '"') {
-            inString = true;
-        } else if (c == '{' || c == '[') {
-            if (++depth > kMaxJsonDepth) src.fail("", "JSON is nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
-        } else if (c == '}' || c == ']') {
-            --depth;
-        }
-    }
-}
-
 Json parseJson(const Source& src, std::string_view text) {
-    checkJsonDepth(src, text);
+    checkJsonNesting(text, kMaxJsonDepth, src.file); // before any recursive JSON code runs
     try {
         return Json::parse(text.begin(), text.end());
     } catch (const Json::exception& e) {

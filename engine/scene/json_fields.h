@@ -4,6 +4,7 @@
 
 #include "core/error.h"
 #include "core/math.h"
+#include "scene/json_limits.h"
 
 #include <nlohmann/json.hpp>
 
@@ -24,10 +25,6 @@ using Json = nlohmann::ordered_json;
 // Limits of a scene file, checked before parsing (docs/scene-format.md states them).
 constexpr uintmax_t kMaxSceneFileBytes = uintmax_t(64) << 20;
 constexpr int kMaxSceneJsonDepth = 64;
-
-// Throws InputError(file) when arrays/objects nest deeper than maxDepth (strings are skipped).
-// Linear time and constant memory, so it can run before any recursive or per-level JSON code.
-void checkJsonNesting(std::string_view text, int maxDepth, const std::string& file);
 
 // Reads and parses a JSON file. Missing file, syntax error (with line and column), duplicate key
 // or a number that overflows a double all become InputError.
