@@ -126,21 +126,6 @@ void writeMaskPng(const std::filesystem::path& file, const std::vector<uint8_t>&
     writePngRgb8(file, w, h, rgb);
 }
 
-// The first three fields of /proc/loadavg, or "" where there is none (not Linux).
-std::string loadAverage() {
-    std::ifstream f("/proc/loadavg");
-    std::string a, b, c;
-    if (!(f >> a >> b >> c)) return "";
-    return a + " " + b + " " + c;
-}
-
-std::string utcNow() {
-    std::time_t t = std::time(nullptr);
-    char buf[64];
-    std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S UTC", std::gmtime(&t));
-    return buf;
-}
-
 class Sweep {
 public:
     Sweep(const BenchOptions& o, const std::filesystem::path& dir) : o_(o), dir_(dir) {}

@@ -23,24 +23,24 @@
 
 namespace meldrt::bench {
 
-namespace {
+std::string loadAverage() {
+    std::ifstream f("/proc/loadavg");
+    std::string a, b, c;
+    if (!(f >> a >> b >> c)) return "";
+    return a + " " + b + " " + c;
+}
 
-const char* kCsvHeader =
-    "label,backend,pipeline,status,first_frame_s,setup_s,process_s,process_cpu_s,load_average,measured_utc,binary";
-
-std::string utcNowString() {
+std::string utcNow() {
     std::time_t t = std::time(nullptr);
     char buf[64];
     std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S UTC", std::gmtime(&t));
     return buf;
 }
 
-std::string loadAverageNow() {
-    std::ifstream f("/proc/loadavg");
-    std::string a, b, c;
-    if (!(f >> a >> b >> c)) return "";
-    return a + " " + b + " " + c;
-}
+namespace {
+
+const char* kCsvHeader =
+    "label,backend,pipeline,status,first_frame_s,setup_s,process_s,process_cpu_s,load_average,measured_utc,binary";
 
 // Single-quoted for the POSIX shell std::system runs.
 std::string shellQuote(const std::string& s) {
@@ -150,8 +150,8 @@ std::vector<ColdStartRow> runColdStart(const BenchOptions& o, const std::filesys
                               (o.validation ? " --validation" : "") + " > " + shellQuote(log.string()) +
                               " 2>&1; rc=$?; times > " + shellQuote(cpu.string()) + "; exit $rc";
             std::fprintf(stderr, "[bench] cold start: %s %s ...\n", backend.c_str(), pipeline.c_str());
-            r.loadAverage = loadAverageNow();
-            r.measuredUtc = utcNowString();
+            r.loadAverage = loadAverage();
+            r.measuredUtc = utcNow();
             auto start = std::chrono::steady_clock::now();
             throwIfInterrupted();
             int rc = std::system(cmd.c_str());

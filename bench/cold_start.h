@@ -23,6 +23,12 @@ struct ColdStartRow {
     std::string loadAverage, measuredUtc, binary;
 };
 
+// The first three fields of /proc/loadavg, or "" where there is none (not Linux): others' load
+// skews lavapipe timings, so reports record it.
+std::string loadAverage();
+// Now, as "YYYY-MM-DD HH:MM:SS UTC".
+std::string utcNow();
+
 // The pipelines measured by default, in table order.
 const std::vector<std::string>& coldStartPipelines();
 
