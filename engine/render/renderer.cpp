@@ -47,6 +47,8 @@ struct Renderer::Impl {
     std::vector<AccelerationStructure> brickBlases; // per object (rt)
     Buffer brickObjects, bricks, brickNodes, brickIndices, brickSlots, brickTexels, brickActive, brickWork;
     uint32_t brickSlotCapacity = 0;
+    uint64_t brickSlotLimit = UINT64_MAX; // most slots the budget holds (set with the brick set)
+    std::string brickSlotLimitName;       // what sets that limit, for the message
     uint32_t brickWorkGroups[2] = {0, 0};
     Pipeline brickUpdatePipeline;
 
@@ -104,6 +106,13 @@ struct Renderer::Impl {
         SdfSceneData coarse = buildSdfSceneData(scene, {true, false}, defaultSdfCacheDir());
         brickSet = std::make_unique<BrickSetData>(buildBrickSet(scene, coarse.objects, coarse.gridValues));
         brickScheduler = std::make_unique<BrickScheduler>(*brickSet);
+        // Slots the device budget can hold, as one texel buffer no larger than maxBufferSize.
+        uint64_t slotBytes = uint64_t(gpu::BRICK_TEXELS) * sizeof(glm::vec4);
+        uint64_t budget = ctx.deviceMemoryBudget() ? ctx.deviceMemoryBudget() : UINT64_MAX;
+        bool bufferLimited = ctx.maxBufferBytes() < budget;
+        brickSlotLimit = std::min<uint64_t>(budget, ctx.maxBufferBytes()) / slotBytes;
+        brickSlotLimitName = bufferLimited ? "the device's largest buffer (maxBufferSize " + formatBytes(ctx.maxBufferBytes()) + ")"
+                                           : "the device-memory budget (" + formatBytes(budget) + ")";
         brickSlots.reset(); // the placeholders give way to buffers tagged as brick data
         brickWork.reset();
         brickObjects = makeStorageBuffer(ctx, brickSet->objects, MemoryCategory::BrickData);
@@ -429,15 +438,7 @@ void Renderer::renderFrameImpl(const FrameDesc& desc) {
     m.stats = FrameStats{};
     m.brickWorkGroups[0] = m.brickWorkGroups[1] = 0;
     if (bricks) {
-        // Slots the budget can hold, as one texel buffer within the largest storage range too.
-        uint64_t slotBytes = uint64_t(gpu::BRICK_TEXELS) * sizeof(glm::vec4);
-        uint64_t budget = m.ctx.deviceMemoryBudget() ? m.ctx.deviceMemoryBudget() : UINT64_MAX;
-        bool bufferLimited = m.ctx.maxBufferBytes() < budget;
-        uint64_t slotLimit = std::min<uint64_t>(budget, m.ctx.maxBufferBytes()) / slotBytes;
-        BrickPlan plan = m.brickScheduler->plan(m.scene, frame, desc.brickUpdate, slotLimit,
-                                                bufferLimited ? "the device's largest buffer (maxBufferSize " +
-                                                                    formatBytes(m.ctx.maxBufferBytes()) + ")"
-                                                              : "the device-memory budget (" + formatBytes(budget) + ")");
+        BrickPlan plan = m.brickScheduler->plan(m.scene, frame, desc.brickUpdate, m.brickSlotLimit, m.brickSlotLimitName);
         m.stats.bricksUpdated = uint32_t(plan.work.size());
         m.stats.bricksTotal = plan.bricksTotal;
         m.uploadBrickPlan(std::move(plan));
