@@ -28,10 +28,6 @@ bool usesFields(const ResourceRequest& r) {
     return std::any_of(r.pipelines.begin(), r.pipelines.end(), [](PipelineKind p) { return p != PipelineKind::Triangle; });
 }
 
-bool usesCoarse(const ResourceRequest& r) {
-    return uses(r, PipelineKind::HybridA) || uses(r, PipelineKind::HybridB) || (uses(r, PipelineKind::SdfOnly) && !r.fineGrids);
-}
-
 std::vector<bool> usedObjects(const Scene& scene) {
     std::vector<bool> used(scene.objects.size(), false);
     for (const Instance& in : scene.instances) used[in.objectIndex] = true;
@@ -47,7 +43,7 @@ ResourceItem gridItem(const Scene& scene, const ResourceRequest& request) {
     for (uint32_t o = 0; o < scene.objects.size(); ++o) {
         const Object& obj = scene.objects[o];
         if (!used[o] || obj.type != ObjectType::Hybrid || obj.primitive != Primitive::None) continue;
-        if (usesCoarse(request)) grids.insert({obj.meshIndex, obj.sdf.resolution});
+        if (request.coarseGrids) grids.insert({obj.meshIndex, obj.sdf.resolution});
         if (request.fineGrids) grids.insert({obj.meshIndex, kFineGridResolution});
         if (obj.sdf.resolution > largest) { largest = obj.sdf.resolution; field = "objects." + obj.name + ".sdf.resolution"; }
     }

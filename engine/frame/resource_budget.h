@@ -37,7 +37,8 @@ uint64_t megabytesFromEnvironment(const char* name);
 // What a run renders: every pipeline it will use (a --pass all run uses several), one image size.
 struct ResourceRequest {
     std::vector<PipelineKind> pipelines;
-    bool fineGrids = false; // the SDF-only baseline's 256^3 grids are needed
+    bool coarseGrids = false; // each object's sdf.resolution grids (needsCoarseGrids of a frame)
+    bool fineGrids = false;   // the SDF-only baseline's 256^3 grids (needsFineGrids of a frame)
     uint32_t width = 0, height = 0;
     uint32_t images = 1;    // frames held at once on the host (a contact sheet holds all)
     bool rt = false;        // ray-tracing backend: acceleration structures on the device

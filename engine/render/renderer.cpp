@@ -406,6 +406,7 @@ ResourceRequest resourceRequest(const Context& ctx, const std::vector<FrameDesc>
     r.cacheDir = defaultSdfCacheDir();
     for (const FrameDesc& f : frames) {
         r.pipelines.push_back(f.pipeline);
+        r.coarseGrids |= needsCoarseGrids(f);
         r.fineGrids |= needsFineGrids(f);
         r.width = std::max(r.width, f.width);
         r.height = std::max(r.height, f.height);

@@ -4,6 +4,7 @@
 // of temporary files (core/platform.h).
 #include "core/error.h"
 #include "core/platform.h"
+#include "frame/frame_setup.h"
 #include "frame/resource_budget.h"
 #include "frame/sdf_scene.h"
 #include "scene/builtin_meshes.h"
@@ -48,7 +49,10 @@ Scene primitiveScene(uint32_t instances, float radius, float scale = 1.0f, Primi
 ResourceRequest request(PipelineKind p, uint32_t w = 64, uint32_t h = 36) {
     ResourceRequest r;
     r.pipelines = {p};
-    r.fineGrids = p == PipelineKind::SdfOnly;
+    FrameDesc frame; // the grids a frame of this pipeline samples, as the renderer asks for them
+    frame.pipeline = p;
+    r.coarseGrids = needsCoarseGrids(frame);
+    r.fineGrids = needsFineGrids(frame);
     r.width = w;
     r.height = h;
     return r;
