@@ -1,11 +1,23 @@
 find_package(Catch2 3 REQUIRED)
 include(Catch)
 
+# Open (non-watertight) meshes from Debian's assimp-testmodels, converted to GLB in the build
+# tree for the SDF sign tests (the package's files are not copied into the repository).
+set(MELDRT_OPEN_MESH_DIR "${CMAKE_CURRENT_BINARY_DIR}/open-meshes")
+set(MELDRT_OPEN_MESH_FILES teapots spider jeep1 wuson duck)
+list(TRANSFORM MELDRT_OPEN_MESH_FILES PREPEND "${MELDRT_OPEN_MESH_DIR}/")
+list(TRANSFORM MELDRT_OPEN_MESH_FILES APPEND ".glb")
+add_custom_command(OUTPUT ${MELDRT_OPEN_MESH_FILES}
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/open_meshes/convert.sh" "${MELDRT_OPEN_MESH_DIR}"
+  DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/open_meshes/convert.sh" COMMENT "Converting open test meshes to GLB")
+add_custom_target(meldrt_open_meshes DEPENDS ${MELDRT_OPEN_MESH_FILES})
+
 # CPU unit tests: no Vulkan, so they also run under the sanitizer preset.
 file(GLOB MELDRT_UNIT_TESTS CONFIGURE_DEPENDS unit/*.cpp)
 add_executable(meldrt_unit_tests ${MELDRT_UNIT_TESTS})
 target_link_libraries(meldrt_unit_tests PRIVATE meldrt_cpu Catch2::Catch2WithMain)
-target_compile_definitions(meldrt_unit_tests PRIVATE
+add_dependencies(meldrt_unit_tests meldrt_open_meshes)
+target_compile_definitions(meldrt_unit_tests PRIVATE MELDRT_OPEN_MESH_DIR="${MELDRT_OPEN_MESH_DIR}"
   MELDRT_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MELDRT_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
 # Tests keep their SDF grid cache inside the build tree, not in the user's cache.
 set(MELDRT_TEST_CACHE "MELDRT_CACHE_DIR=${CMAKE_BINARY_DIR}/sdf-cache")
@@ -21,7 +33,8 @@ if(NOT MELDRT_CPU_ONLY)
     meldrt_embed_shaders(meldrt_kernel_shaders "${MELDRT_KERNEL_SHADERS}" "${MELDRT_SHADER_HEADERS}")
     target_link_libraries(meldrt_gpu_tests PRIVATE meldrt_kernel_shaders)
   endif()
-  target_compile_definitions(meldrt_gpu_tests PRIVATE
+  add_dependencies(meldrt_gpu_tests meldrt_open_meshes)
+  target_compile_definitions(meldrt_gpu_tests PRIVATE MELDRT_OPEN_MESH_DIR="${MELDRT_OPEN_MESH_DIR}"
     MELDRT_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MELDRT_TEST_OUTPUT="${CMAKE_CURRENT_BINARY_DIR}/image-output")
   catch_discover_tests(meldrt_gpu_tests TEST_PREFIX "gpu: " PROPERTIES TIMEOUT 600
     ENVIRONMENT "MELDRT_VALIDATION=1;${MELDRT_TEST_CACHE}")

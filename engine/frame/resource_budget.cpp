@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <map>
 #include <set>
+#include <tuple>
 
 namespace meldrt {
 
@@ -37,28 +38,29 @@ std::vector<bool> usedObjects(const Scene& scene) {
 // Unique (mesh, resolution) grids of hybrid mesh objects, as buildSdfSceneData stores them.
 ResourceItem gridItem(const Scene& scene, const ResourceRequest& request) {
     std::vector<bool> used = usedObjects(scene);
-    std::set<std::pair<uint32_t, uint32_t>> grids;
+    std::set<std::tuple<uint32_t, uint32_t, SdfSign>> grids;
     std::string field = "objects";
     uint32_t largest = 0;
     for (uint32_t o = 0; o < scene.objects.size(); ++o) {
         const Object& obj = scene.objects[o];
         if (!used[o] || obj.type != ObjectType::Hybrid || obj.primitive != Primitive::None) continue;
-        if (request.coarseGrids) grids.insert({obj.meshIndex, obj.sdf.resolution});
-        if (request.fineGrids) grids.insert({obj.meshIndex, kFineGridResolution});
+        if (request.coarseGrids) grids.insert({obj.meshIndex, obj.sdf.resolution, obj.sdf.sign});
+        if (request.fineGrids) grids.insert({obj.meshIndex, kFineGridResolution, obj.sdf.sign});
         if (obj.sdf.resolution > largest) { largest = obj.sdf.resolution; field = "objects." + obj.name + ".sdf.resolution"; }
     }
     ResourceItem item{"SDF grids", field, "", 0, 0, 0};
     uint32_t uncached = 0;
-    for (const auto& [mesh, res] : grids) {
+    for (const auto& [mesh, res, sign] : grids) {
         uint64_t voxels = uint64_t(res) * res * res;
         item.deviceBytes += voxels * sizeof(float);
         std::error_code ec;
         bool hit = !request.cacheDir.empty() &&
                    std::filesystem::is_regular_file(
-                       meshSdfCacheFile(request.cacheDir, meshSdfCacheKey(scene.meshes[mesh], res, sdfGridBand(res))), ec);
+                       meshSdfCacheFile(request.cacheDir, meshSdfCacheKey(scene.meshes[mesh], res, sdfGridBand(res), sign)), ec);
         if (!hit) item.gridVoxels += voxels, ++uncached;
     }
-    // The build holds the dense grid twice at its peak (OpenVDB's result and the flat copy).
+    // The build holds the dense grid twice at its peak (OpenVDB's result and the flat copy); the
+    // winding sign pass after it needs under half a dense grid (winding_sign.cpp).
     item.hostBytes = 2 * item.deviceBytes;
     item.detail = std::to_string(grids.size()) + " dense grid(s), " + std::to_string(uncached) + " not in the cache";
     return item;

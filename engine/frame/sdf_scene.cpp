@@ -4,6 +4,7 @@
 #include "sdf/sdf_cache.h"
 
 #include <map>
+#include <tuple>
 
 namespace meldrt {
 
@@ -26,13 +27,14 @@ float sdfGridBand(uint32_t resolution) { return 0.1f + 3.0f / float(resolution);
 
 SdfSceneData buildSdfSceneData(const Scene& scene, const SdfGridNeeds& needs, const std::filesystem::path& cacheDir) {
     SdfSceneData data;
-    // Grids are per (mesh, resolution): objects sharing a mesh share its grids.
-    std::map<std::pair<uint32_t, uint32_t>, uint32_t> offsets;
-    auto grid = [&](uint32_t meshIndex, uint32_t resolution, uint64_t& bytes) {
-        auto key = std::make_pair(meshIndex, resolution);
+    // Grids are per (mesh, resolution, sign): objects sharing a mesh share its grids.
+    std::map<std::tuple<uint32_t, uint32_t, SdfSign>, uint32_t> offsets;
+    auto grid = [&](uint32_t meshIndex, uint32_t resolution, SdfSign sign, uint64_t& bytes) {
+        auto key = std::make_tuple(meshIndex, resolution, sign);
         auto it = offsets.find(key);
         if (it != offsets.end()) return it->second;
-        DenseGrid g = loadOrBuildMeshSdf(scene.meshes[meshIndex], resolution, sdfGridBand(resolution), cacheDir);
+        DenseGrid g = loadOrBuildMeshSdf(scene.meshes[meshIndex], resolution, sdfGridBand(resolution), cacheDir,
+                                         nullptr, sign);
         if (data.gridValues.size() + g.values.size() > 0xFFFFFFFFull) throw Error("SDF grids exceed 2^32 values");
         uint32_t offset = uint32_t(data.gridValues.size());
         data.gridValues.insert(data.gridValues.end(), g.values.begin(), g.values.end());
@@ -46,11 +48,11 @@ SdfSceneData buildSdfSceneData(const Scene& scene, const SdfGridNeeds& needs, co
         if (o.kind == gpu::SDF_KIND_GRID) {
             if (needs.coarse) {
                 o.coarseResolution = obj.sdf.resolution;
-                o.coarseOffset = grid(obj.meshIndex, obj.sdf.resolution, data.coarseBytes);
+                o.coarseOffset = grid(obj.meshIndex, obj.sdf.resolution, obj.sdf.sign, data.coarseBytes);
             }
             if (needs.fine) {
                 o.fineResolution = kFineGridResolution;
-                o.fineOffset = grid(obj.meshIndex, kFineGridResolution, data.fineBytes);
+                o.fineOffset = grid(obj.meshIndex, kFineGridResolution, obj.sdf.sign, data.fineBytes);
             }
         }
         data.objects.push_back(o);

@@ -2,6 +2,7 @@
 #pragma once
 
 #include "scene/mesh.h"
+#include "sdf/sdf_sign.h"
 
 #include <cstdint>
 #include <filesystem>
@@ -37,7 +38,8 @@ struct Light {
 };
 
 struct SdfSettings {
-    uint32_t resolution = 64; // coarse grid resolution per axis
+    uint32_t resolution = 64;          // coarse grid resolution per axis
+    SdfSign sign = SdfSign::Winding;   // how mesh grids decide inside from outside
 };
 
 struct Object {

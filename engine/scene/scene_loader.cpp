@@ -196,9 +196,10 @@ private:
     }
 
     static SdfSettings parseSdf(const JsonValue& v) {
-        JsonObject sdf(v, {"resolution"});
+        JsonObject sdf(v, {"resolution", "sign"});
         SdfSettings s;
         if (auto r = sdf.find("resolution")) s.resolution = uint32_t(integerInRange(*r, kMinSdfResolution, kMaxSdfResolution));
+        if (auto g = sdf.find("sign")) s.sign = enumValue<SdfSign>(*g, {{"winding", SdfSign::Winding}, {"flood", SdfSign::Flood}});
         return s;
     }
 

@@ -4,6 +4,7 @@
 #include "sdf/mesh_sdf.h"
 
 #include "core/error.h"
+#include "sdf/winding_sign.h"
 
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/MeshToVolume.h>
@@ -73,6 +74,18 @@ DenseGrid sampleDense(const openvdb::FloatGrid& vdb, uint32_t n, float band) {
     return grid;
 }
 
+// Keeps OpenVDB's magnitudes and flips only the voxels whose sign the winding number disputes,
+// so a grid whose flood fill was right is returned unchanged (zeros keep their sign bit too).
+void applyWindingSign(const Mesh& mesh, DenseGrid& grid, float band) {
+    const std::vector<uint8_t> inside = windingInside(mesh, grid, band);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, grid.values.size(), 1 << 16), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i != r.end(); ++i) {
+            const float v = grid.values[i];
+            if (v != 0.0f && (v < 0.0f) != (inside[i] != 0)) grid.values[i] = -v;
+        }
+    });
+}
+
 void requireFinite(const DenseGrid& grid) {
     for (float v : grid.values)
         if (!std::isfinite(v)) fail("OpenVDB produced a non-finite distance");
@@ -98,7 +111,9 @@ float effectiveSdfBand(uint32_t resolution, float bandObject) {
     return std::max(bandObject, kMinSdfBandVoxels / float(resolution));
 }
 
-DenseGrid buildMeshSdf(const Mesh& mesh, uint32_t resolution, float bandObject) {
+const char* toString(SdfSign sign) { return sign == SdfSign::Flood ? "flood" : "winding"; }
+
+DenseGrid buildMeshSdf(const Mesh& mesh, uint32_t resolution, float bandObject, SdfSign sign) {
     validateMeshSdfInputs(mesh, resolution, bandObject);
     openvdb::initialize(); // thread safe, returns at once after the first call
     const float band = effectiveSdfBand(resolution, bandObject);
@@ -109,7 +124,9 @@ DenseGrid buildMeshSdf(const Mesh& mesh, uint32_t resolution, float bandObject) 
         fail(std::string("OpenVDB: ") + e.what());
     }
     DenseGrid grid = sampleDense(*vdb, resolution, band);
+    vdb.reset(); // the sparse grid is no longer needed; do not hold it through the sign pass
     requireFinite(grid);
+    if (sign == SdfSign::Winding) applyWindingSign(mesh, grid, band);
     gBuildCount.fetch_add(1, std::memory_order_relaxed);
     return grid;
 }

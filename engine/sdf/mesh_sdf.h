@@ -2,12 +2,20 @@
 // conversion and sampled at the DenseGrid voxel centres (see dense_grid.h for the layout).
 //
 // Only a narrow band of width `band` around the surface holds true distances; every voxel
-// farther away holds +band outside and -band inside (OpenVDB's background, signs by flood
-// fill). That under-estimates the distance, which keeps it a safe sphere-tracing step.
+// farther away holds +band outside and -band inside (OpenVDB's background). That
+// under-estimates the distance, which keeps it a safe sphere-tracing step.
+//
+// The sign comes from one of two methods (SdfSign). OpenVDB's own (flood fill from the
+// intersected voxels) is right only for closed meshes: through a hole the outside floods in,
+// and whole parts of an open model (Suzanne's eyes, a teapot with an open lid) come out
+// inside-out or missing. The default takes OpenVDB's distances as unsigned and the sign from
+// the generalized winding number (winding_sign.h), which holes do not break. On a closed mesh
+// both agree, so its grid keeps OpenVDB's values bit for bit.
 #pragma once
 
 #include "scene/mesh.h"
 #include "sdf/dense_grid.h"
+#include "sdf/sdf_sign.h"
 
 #include <cstdint>
 
@@ -30,10 +38,10 @@ void validateMeshSdfInputs(const Mesh& mesh, uint32_t resolution, float bandObje
 // Every grid value lies in [-effectiveSdfBand, effectiveSdfBand].
 float effectiveSdfBand(uint32_t resolution, float bandObject);
 
-// Signed distance (object units, negative inside) of a closed mesh at every voxel centre of a
-// resolution^3 grid over the model cube, band limited as described above. Inputs as
-// validateMeshSdfInputs. Open meshes get a field whose sign is OpenVDB's best guess.
-DenseGrid buildMeshSdf(const Mesh& mesh, uint32_t resolution, float bandObject);
+// Signed distance (object units, negative inside) of a mesh at every voxel centre of a
+// resolution^3 grid over the model cube, band limited and signed as described above. Inputs as
+// validateMeshSdfInputs.
+DenseGrid buildMeshSdf(const Mesh& mesh, uint32_t resolution, float bandObject, SdfSign sign = SdfSign::Winding);
 
 // Number of buildMeshSdf calls that completed in this process (lets tests see cache hits).
 uint64_t meshSdfBuildCount();

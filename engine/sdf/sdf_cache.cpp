@@ -153,13 +153,14 @@ std::string environment(const char* name) {
 
 } // namespace
 
-uint64_t meshSdfCacheKey(const Mesh& mesh, uint32_t resolution, float bandObject) {
+uint64_t meshSdfCacheKey(const Mesh& mesh, uint32_t resolution, float bandObject, SdfSign sign) {
     Fnv1a h;
     h.bytes("meldrt mesh sdf", 15);
     h.value(kSdfCacheFormatVersion);
     h.value(uint32_t(OPENVDB_LIBRARY_VERSION_NUMBER)); // a new OpenVDB may produce other values
     h.value(resolution);
     h.value(bandObject);
+    h.value(uint32_t(sign));
     h.value(uint64_t(mesh.positions.size()));
     for (const glm::vec3& p : mesh.positions) {
         h.value(p.x);
@@ -182,14 +183,14 @@ fs::path meshSdfCacheFile(const fs::path& cacheDir, uint64_t key) {
 }
 
 DenseGrid loadOrBuildMeshSdf(const Mesh& mesh, uint32_t resolution, float bandObject, const fs::path& cacheDir,
-                             SdfCacheReport* report) {
+                             SdfCacheReport* report, SdfSign sign) {
     validateMeshSdfInputs(mesh, resolution, bandObject);
     SdfCacheReport local;
     SdfCacheReport& r = report ? *report : local;
     r = SdfCacheReport{};
-    if (cacheDir.empty()) return buildMeshSdf(mesh, resolution, bandObject);
+    if (cacheDir.empty()) return buildMeshSdf(mesh, resolution, bandObject, sign);
 
-    const uint64_t key = meshSdfCacheKey(mesh, resolution, bandObject);
+    const uint64_t key = meshSdfCacheKey(mesh, resolution, bandObject, sign);
     r.file = meshSdfCacheFile(cacheDir, key);
     std::string rejected;
     std::optional<DenseGrid> cached =
@@ -199,7 +200,7 @@ DenseGrid loadOrBuildMeshSdf(const Mesh& mesh, uint32_t resolution, float bandOb
         return std::move(*cached);
     }
 
-    DenseGrid grid = buildMeshSdf(mesh, resolution, bandObject);
+    DenseGrid grid = buildMeshSdf(mesh, resolution, bandObject, sign);
     const std::string writeProblem = writeCacheFile(cacheDir, r.file, key, grid);
     if (writeProblem.empty()) {
         r.outcome = SdfCacheOutcome::Built;

@@ -3,7 +3,8 @@
 //
 // One binary file per key, "<cacheDir>/mesh-sdf-<16 hex digits>.bin". The key is a 64-bit
 // FNV-1a hash of the cache format version, the OpenVDB library version, the resolution, the
-// band width and the mesh's positions and triangles (normals do not affect the field). File
+// band width, the sign method and the mesh's positions and triangles (normals do not affect
+// the field). File
 // layout, native byte order (the cache is local to a machine):
 //   char[8]  magic "MELDSDF\0"
 //   uint32   format version (kSdfCacheFormatVersion)
@@ -21,6 +22,7 @@
 
 #include "scene/mesh.h"
 #include "sdf/dense_grid.h"
+#include "sdf/sdf_sign.h"
 
 #include <cstdint>
 #include <filesystem>
@@ -28,7 +30,8 @@
 
 namespace meldrt {
 
-inline constexpr uint32_t kSdfCacheFormatVersion = 1;
+// 2: the sign method joined the key, and the default sign (winding) changes open meshes' grids.
+inline constexpr uint32_t kSdfCacheFormatVersion = 2;
 
 enum class SdfCacheOutcome {
     Hit,           // read from a valid cache file; nothing was built
@@ -43,15 +46,16 @@ struct SdfCacheReport {
     std::string reason;         // why an existing file was rejected or the write failed; else empty
 };
 
-uint64_t meshSdfCacheKey(const Mesh& mesh, uint32_t resolution, float bandObject);
+uint64_t meshSdfCacheKey(const Mesh& mesh, uint32_t resolution, float bandObject, SdfSign sign = SdfSign::Winding);
 std::filesystem::path meshSdfCacheFile(const std::filesystem::path& cacheDir, uint64_t key);
 
-// buildMeshSdf(mesh, resolution, bandObject) through the cache in cacheDir (created if missing;
+// buildMeshSdf(mesh, resolution, bandObject, sign) through the cache in cacheDir (created if missing;
 // an empty path turns caching off). Invalid inputs throw Error exactly as buildMeshSdf does.
 // Cache problems never fail the call: an unusable file is rebuilt, and a directory that cannot
 // be created or written only disables caching, with one warning on stderr per process.
 DenseGrid loadOrBuildMeshSdf(const Mesh& mesh, uint32_t resolution, float bandObject,
-                             const std::filesystem::path& cacheDir, SdfCacheReport* report = nullptr);
+                             const std::filesystem::path& cacheDir, SdfCacheReport* report = nullptr,
+                             SdfSign sign = SdfSign::Winding);
 
 // $MELDRT_CACHE_DIR if set and non-empty; else $XDG_CACHE_HOME/meldrt if that is an absolute
 // path (the XDG spec says to ignore relative ones); else $HOME/.cache/meldrt if HOME is set;

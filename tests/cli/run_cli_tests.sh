@@ -77,6 +77,10 @@ for res in 0 1000 64.5; do
   sed -i 's/"object": "ball"/"object": "m"/' "$tmp/badres.json"
   expect 2 "badres.json: objects\.m\.sdf\.resolution" "$meldrt" render "$tmp/badres.json" -o "$tmp/x.exr"
 done
+scene badsign "{\"camera\": {\"position\": [0, 1, 3], \"target\": [0, 0, 0]},
+  \"objects\": {\"m\": {\"type\": \"hybrid\", \"mesh\": \"builtin:sphere\", \"sdf\": {\"sign\": \"parity\"}}}, $inst}"
+sed -i 's/"object": "ball"/"object": "m"/' "$tmp/badsign.json"
+expect 2 "badsign.json: objects\.m\.sdf\.sign: must be one of \"winding\", \"flood\"" "$meldrt" render "$tmp/badsign.json" -o "$tmp/x.exr"
 
 # --- broken glTF files from assimp-testmodels, referenced by a scene ---
 models=/usr/share/assimp/models/glTF2

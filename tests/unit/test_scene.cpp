@@ -196,6 +196,7 @@ TEST_CASE("omitted optional fields take the documented defaults", "[scene]") {
     CHECK(s.pipeline == PipelineKind::Triangle);
     REQUIRE(s.objects.size() == 2);
     CHECK(s.objects[0].sdf.resolution == 64);
+    CHECK(s.objects[0].sdf.sign == SdfSign::Winding);
     CHECK(s.objects[0].color == glm::vec3(0.8f));
     CHECK(s.instances[0].position == glm::vec3(0.0f));
     CHECK(s.instances[0].rotationDeg == glm::vec3(0.0f));
@@ -299,6 +300,8 @@ TEST_CASE("out-of-range values are named", "[scene]") {
         {"resolution_low", [](Json& s) { s["objects"]["ball"]["sdf"] = {{"resolution", 7}}; }, "objects.ball.sdf.resolution", "[8, 512]"},
         {"resolution_high", [](Json& s) { s["objects"]["ball"]["sdf"] = {{"resolution", 513}}; }, "objects.ball.sdf.resolution", "[8, 512]"},
         {"resolution_float", [](Json& s) { s["objects"]["ball"]["sdf"] = {{"resolution", 64.5}}; }, "objects.ball.sdf.resolution", "must be an integer"},
+        {"sign_unknown", [](Json& s) { s["objects"]["ball"]["sdf"] = {{"sign", "parity"}}; }, "objects.ball.sdf.sign", "must be one of \"winding\", \"flood\""},
+        {"sign_number", [](Json& s) { s["objects"]["ball"]["sdf"] = {{"sign", 1}}; }, "objects.ball.sdf.sign", "must be a string"},
         {"radius_negative", [](Json& s) { s["blend"] = {{"radius", -0.1}}; }, "blend.radius", "must be > 0"},
         {"radius_zero", [](Json& s) { s["blend"] = {{"radius", 0}}; }, "blend.radius", "must be > 0"},
         {"upper_below_lower", [](Json& s) { s["composition"] = {{"lower", 0.03}, {"upper", 0.01}}; }, "composition.upper", ">= composition.lower"},
