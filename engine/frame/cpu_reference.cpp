@@ -17,11 +17,20 @@ thread_local const FrameConstants* tlFrame = nullptr;
 
 // The two backend questions of render_pixel.h, answered by the shared BVH walk over the scene
 // bound with CpuTraceScene::Bind.
+// Whether the walk under way is a shadow ray (as g_shadowRay in resources.glsl).
+thread_local bool tlShadowRay = false;
+
 bool backendTraceClosest(const Ray& ray, float tMin, float tMax, uint mask, TriangleHit& hit) {
+    tlShadowRay = false;
     return traceClosest(ray, tMin, tMax, mask, hit);
 }
 
-bool backendOccluded(const Ray& ray, float tMin, float tMax, uint mask) { return traceAny(ray, tMin, tMax, mask); }
+bool backendOccluded(const Ray& ray, float tMin, float tMax, uint mask) {
+    tlShadowRay = true;
+    bool occluded = traceAny(ray, tMin, tMax, mask);
+    tlShadowRay = false;
+    return occluded;
+}
 
 bool backendHybridTriangle(const Ray& ray, float tMin, float tMax, TriangleHit& hit) {
     return traceTrianglesClosest(ray, tMin, tMax, MASK_HYBRID_TRIANGLES, hit);
@@ -54,8 +63,8 @@ bool intersectProceduralEntry(uint entry, const Ray& worldRay, float tMin, float
     if (!tlFrame) throw meldrt::Error("intersectProceduralEntry: no frame bound (SDF entries need frame constants)");
     if (tlFrame->pipeline == PIPELINE_SDF) return intersectSdfEntry(*tlFrame, entry, worldRay, tMin, tMax, tHit);
     HybridHit h;
-    bool found = tlFrame->pipeline == PIPELINE_HYBRID_A ? intersectHybridEntry(*tlFrame, entry, worldRay, tMin, tMax, tHit, h)
-                                                        : intersectBrickEntry(*tlFrame, entry, worldRay, tMin, tMax, tHit, h);
+    bool found = tlFrame->pipeline == PIPELINE_HYBRID_A ? intersectHybridEntry(*tlFrame, entry, worldRay, tMin, tMax, tlShadowRay, tHit, h)
+                                                        : intersectBrickEntry(*tlFrame, entry, worldRay, tMin, tMax, tlShadowRay, tHit, h);
     if (found) *tlHybridHit = h;
     return found;
 }

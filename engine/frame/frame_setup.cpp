@@ -96,13 +96,12 @@ gpu::FrameConstants makeFrameConstants(const Scene& scene, const FrameDesc& desc
     // Triangle pipeline: hybrid objects through their triangles. SDF-only: through their fields.
     uint32_t mask = seesFields(desc.pipeline) ? gpu::MASK_TRIANGLE_OBJECT | gpu::MASK_HYBRID_PROCEDURAL
                                               : gpu::MASK_TRIANGLE_OBJECT | gpu::MASK_HYBRID_TRIANGLES;
+    // Shadow rays see what primary rays see. In the composing pipelines that is the composed
+    // surface: the SDF entries answer shadow rays by composition.h's shadow rule (the blended
+    // surface where the gate is open, the instance's triangles elsewhere), so blend bridges cast
+    // shadows and isolated instances shadow exactly as in the triangle pass.
     fc.cullMask = mask;
     fc.shadowMask = mask;
-    // Hybrid-A shadow rays test triangles: a shadow ray leaving a triangle-shaded point inside a
-    // blend zone starts inside the blended field and would shadow itself. So blend bridges cast
-    // no shadow yet, and isolated instances shadow exactly as in the triangle pass.
-    bool composes = desc.pipeline == PipelineKind::HybridA || (desc.pipeline == PipelineKind::HybridB && !desc.brickSdfOnly);
-    if (composes) fc.shadowMask = gpu::MASK_TRIANGLE_OBJECT | gpu::MASK_HYBRID_TRIANGLES;
     fc.useFineGrid = needsFineGrids(desc) ? 1u : 0u;
     fc.pipeline = pipelineCode(desc.pipeline);
     if (desc.pipeline == PipelineKind::HybridB && desc.brickSdfOnly) fc.pipeline = gpu::PIPELINE_HYBRID_B_SDF;

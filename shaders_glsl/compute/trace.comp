@@ -19,6 +19,7 @@ layout(local_size_x = 8, local_size_y = 8) in;
 
 // The primary ray (closest hit) and the shadow ray (any hit) share one inlined walk.
 bool backendTrace(Ray ray, float tMin, float tMax, uint mask, bool anyHit, out TriangleHit hit) {
+    g_shadowRay = anyHit;
     return traceInstances(ray, tMin, tMax, mask, anyHit, hit);
 }
 

@@ -86,8 +86,10 @@ SHARED_INLINE bool brickSegment(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(
 }
 
 // First surface point of a slot's trilinear field along the ray on [tMin, tMax] (world t).
+// entering: only roots where the ray enters the solid count (a shadow ray leaving the solid it
+// starts in, see composition.h); a voxel whose first root is an exit is passed over.
 SHARED_INLINE bool traceBrickSlot(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(GpuBrick) b, uint slot,
-                                  IN(Ray) worldRay, float tMin, float tMax, OUT(float) tHit) {
+                                  IN(Ray) worldRay, float tMin, float tMax, bool entering, OUT(float) tHit) {
     tHit = tMax;
     float invVoxel = 1.0f / bo.voxelSize;
     vec3 o;
@@ -122,7 +124,7 @@ SHARED_INLINE bool traceBrickSlot(IN(GpuInstance) inst, IN(GpuBrickObject) bo, I
             vec3 local = o + tCell * d - vec3(cell);
             vec4 c = voxelCubicCoefficients(lo, hi, local, d);
             float tr;
-            if (voxelFirstRoot(c, 0.0f, tCellOut - tCell, tr)) {
+            if (voxelFirstRoot(c, 0.0f, tCellOut - tCell, tr) && !(entering && voxelCubicSlope(c, tr) > 0.0f)) {
                 tHit = tCell + tr;
                 return true;
             }
@@ -179,9 +181,11 @@ SHARED_INLINE vec3 brickGradient(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN
 // mesh parts the coarse field misses are not lost.
 // haveList: list holds gatherContributors(entry) (the compute walk gathers it once per entry);
 // otherwise it is gathered here where needed.
+// shadow: a shadow ray (any hit), which sees the composed surface point by point as in Hybrid-A
+// (composition.h), inside this brick; h then only holds t.
 SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint brick, IN(Ray) worldRay, float tMin,
-                                      float tMax, OUT(float) tHit, OUT(HybridHit) h, IN(ContributorList) list,
-                                      bool haveList) {
+                                      float tMax, bool shadow, OUT(float) tHit, OUT(HybridHit) h,
+                                      IN(ContributorList) list, bool haveList) {
     tHit = tMax;
     h = emptyHybridHit(tMax);
     GpuInstance inst = fetchInstance(entry);
@@ -199,7 +203,7 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
     if (!clipToSdfEntry(inst, fc.blendRadius, worldRay, tMin, RAY_TMAX, t0, t1)) return false;
     if (MELDRT_PIPELINE_OF(fc) == PIPELINE_HYBRID_B_SDF) {
         float tS;
-        if (!isActive || !traceBrickSlot(inst, bo, b, slot, worldRay, t0, min(t1, tMax), tS)) return false;
+        if (!isActive || !traceBrickSlot(inst, bo, b, slot, worldRay, t0, min(t1, tMax), shadow, tS)) return false;
         tHit = tS;
         h.t = tS;
         h.alpha = 1.0f;
@@ -210,10 +214,11 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
     // As in Hybrid-A, both candidates come from segments that do not depend on tMax (the
     // closest hit so far differs between backends' traversal orders).
     float tS = RAY_TMAX;
-    bool sdfValid = isActive && traceBrickSlot(inst, bo, b, slot, worldRay, t0, t1, tS);
+    bool sdfValid = isActive && traceBrickSlot(inst, bo, b, slot, worldRay, t0, t1, shadow, tS);
     if (!sdfValid && !holdsTriangles) return false;
     // The brick reports only results inside itself (below), so without a root of its own it
-    // can only report a triangle inside it: look there alone, a much shorter query.
+    // can only report a triangle inside it: look there alone, a much shorter query. A shadow
+    // ray judges each triangle by itself, so it too looks inside the brick only.
     vec3 o;
     vec3 d;
     float tIn;
@@ -221,8 +226,9 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
     if (!brickSegment(inst, bo, b, worldRay, tMin, RAY_TMAX, o, d, tIn, tOut)) return false;
     float slack = 1e-5f * max(1.0f, abs(tOut));
     // One call site: each call of the triangle lookup is a whole inlined BVH walk.
-    float triFrom = sdfValid ? t0 : max(t0, tIn - slack);
-    float triTo = sdfValid ? t1 : min(t1, tOut + slack);
+    bool local = !sdfValid || shadow;
+    float triFrom = local ? max(t0, tIn - slack) : t0;
+    float triTo = local ? min(t1, tOut + slack) : t1;
     TriangleHit tri;
     bool triValid = backendHybridTriangle(worldRay, triFrom, triTo, tri);
     if (!sdfValid && !triValid) return false;
@@ -232,14 +238,34 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
     sdf.normal = vec3(0.0f);
     sdf.color = vec3(0.0f);
     float influence = 0.0f;
+    float triInfluence = 0.0f;
+    // Texels computed from the instance alone: the blend cannot have moved this surface.
+    bool blends = (activeWord >> BRICK_CONTRIBUTOR_SHIFT) > 1u;
     if (sdfValid) {
         vec3 p = worldRay.origin + tS * worldRay.direction;
         sdf.normal = brickNormal(inst, bo, b, slot, vec3(inst.objectFromWorld * vec4(p, 1.0f)));
-        // Texels computed from the instance alone: the blend cannot have moved this surface.
-        if ((activeWord >> BRICK_CONTRIBUTOR_SHIFT) > 1u) {
-            ContributorList contributors = haveList ? list : gatherContributors(entry);
-            influence = blendInfluence(inst, p, evalBlendedDistance(p, contributors, fc.blendOperator, fc.blendRadius, false));
+    }
+    if (blends && (sdfValid || (shadow && triValid))) {
+        ContributorList contributors = haveList ? list : gatherContributors(entry);
+        // The influence at the root (k = 0) and, for shadow rays, at the triangle (k = 1): one
+        // call site of the blended field.
+        SHARED_DONT_UNROLL for (uint k = 0u; k < (shadow ? 2u : 1u); ++k) {
+            if (!(k == 0u ? sdfValid : triValid)) continue;
+            vec3 p = worldRay.origin + (k == 0u ? tS : tri.t) * worldRay.direction;
+            float inf = blendInfluence(evalBlendedField(p, contributors, fc.blendOperator, fc.blendRadius, false));
+            if (k == 0u) influence = inf;
+            else triInfluence = inf;
         }
+    }
+    if (shadow) {
+        bool sdfCounts = sdfValid && shadowSdfCounts(influence, fc.compositionLower);
+        bool triCounts = triValid && shadowTriangleCounts(triInfluence, fc.compositionLower, fc.compositionUpper);
+        float t = triCounts && (!sdfCounts || tri.t < tS) ? tri.t : tS;
+        if (!(sdfCounts || triCounts) || !(t < tMax) || !(t >= tMin)) return false;
+        if (t < tIn - slack || t > tOut + slack) return false; // as below: each brick its own part
+        tHit = t;
+        h.t = t;
+        return true;
     }
     Composite c = composeHit(triangleCandidate(worldRay, triValid, tri), sdf, influence, fc.compositionLower,
                              fc.compositionUpper);
@@ -254,18 +280,18 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
 }
 
 SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick, IN(Ray) worldRay, float tMin,
-                                  float tMax, OUT(float) tHit, OUT(HybridHit) h) {
+                                  float tMax, bool shadow, OUT(float) tHit, OUT(HybridHit) h) {
     ContributorList none;
     none.count = 0u;
     none.overflow = 0u;
-    return intersectBrickList(fc, entry, brick, worldRay, tMin, tMax, tHit, h, none, false);
+    return intersectBrickList(fc, entry, brick, worldRay, tMin, tMax, shadow, tHit, h, none, false);
 }
 
 // Compute backend / C++: every brick of the entry's object that the ray's box test reaches,
 // through the object's brick BVH (object space), keeping the closest accepted result.
 // The entry's contributors are gathered once, up front (list: for the shading too).
 SHARED_INLINE bool intersectBrickEntryList(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
-                                           OUT(float) tHit, OUT(HybridHit) best, OUT(ContributorList) list) {
+                                           bool shadow, OUT(float) tHit, OUT(HybridHit) best, OUT(ContributorList) list) {
     tHit = tMax;
     best = emptyHybridHit(tMax);
     list.count = 0u;
@@ -294,7 +320,7 @@ SHARED_INLINE bool intersectBrickEntryList(IN(FrameConstants) fc, uint entry, IN
             uint brick = bo.firstBrick + fetchBrickIndex(bo.indexOffset + node.first + k);
             float t;
             HybridHit h;
-            if (intersectBrickList(fc, entry, brick, worldRay, tMin, tHit, t, h, list, true)) {
+            if (intersectBrickList(fc, entry, brick, worldRay, tMin, tHit, shadow, t, h, list, true)) {
                 tHit = t;
                 best = h;
                 found = true;
@@ -305,9 +331,9 @@ SHARED_INLINE bool intersectBrickEntryList(IN(FrameConstants) fc, uint entry, IN
 }
 
 SHARED_INLINE bool intersectBrickEntry(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
-                                       OUT(float) tHit, OUT(HybridHit) best) {
+                                       bool shadow, OUT(float) tHit, OUT(HybridHit) best) {
     ContributorList list;
-    return intersectBrickEntryList(fc, entry, worldRay, tMin, tMax, tHit, best, list);
+    return intersectBrickEntryList(fc, entry, worldRay, tMin, tMax, shadow, tHit, best, list);
 }
 
 // Shaded surface of a Hybrid-B result: the brick normals (geometric: the trilinear gradient;

@@ -1,9 +1,10 @@
 // Triangle/SDF composition policy (thesis 3.2.2, used by Hybrid-A 3.3 and Hybrid-B 3.4), shared
 // by GLSL and C++. Per ray and hybrid entry there are up to two candidates: the nearest hybrid
 // triangle hit and the SDF hit (blended normal and colour), plus the blend influence at the SDF
-// hit, influence = ownDistance(p) - blendedDistance(p): how far blending moved the surface there
-// (>= 0 for a smooth minimum; exactly 0 for an instance with no neighbour in reach, whose
-// contributor list is only itself). `lower` < `upper` are thresholds in the caller's units
+// hit, influence = unionDistance(p) - blendedDistance(p) (the union: the smallest contributor
+// distance; see blendInfluence in hybrid.h): how far blending moved the surface there (>= 0 for
+// a smooth minimum; exactly 0 for an instance with no neighbour in reach, whose contributor list
+// is only itself). `lower` < `upper` are thresholds in the caller's units
 // (world: the object-space defaults below times the instance's scale).
 //
 // ramp(a, b, x) is smoothstep: 0 for x <= a (and for NaN), 1 for x >= b, 3s^2 - 2s^3 with
@@ -133,6 +134,34 @@ SHARED_INLINE Composite composeHit(IN(Candidate) tri, IN(Candidate) sdf, float i
     if (!(alpha > 0.0f)) return compositeFrom(tri, 0.0f); // also NaN from non-finite thresholds
     if (alpha >= 1.0f) return compositeFrom(sdf, 1.0f);
     return compositeMix(tri, sdf, alpha);
+}
+
+// Shadow rays (any hit) see the same composed surface as primary rays, decided per candidate
+// point rather than per pair of candidates along one ray. At a point on the blended surface the
+// influence is how far the blend moved the surface off the plain union (blended = 0 there, so
+// influence = the union's distance); at a point on a mesh it is how deep the point lies inside
+// the blended solid.
+//   - An SDF hit counts where the gate is at least half open, as for a lone SDF candidate in
+//     composeHit: the blended surface wherever blending moved it (a bridge casts its shadow).
+//   - A triangle counts unless the blended surface covers it by upper or more (the weight
+//     composeHit would give the SDF at that separation, shadowTriangleWeight, is 1): a shadow
+//     ray leaving a composed surface never hits the mesh buried under it.
+//   The ranges overlap on purpose: the SDF hit and the triangle of one ray are judged at
+//   different points, and abutting ranges let light through between them.
+// A shadow ray that starts inside the blended solid (from a triangle-shown point just under the
+// SDF surface) must first leave it; the SDF traces skip that exit (sphereTraceFrom's fromOutside,
+// traceBrickSlot's entering). An instance nothing blends with (influence exactly 0) therefore
+// shadows exactly as in the triangle pass.
+SHARED_INLINE float shadowTriangleWeight(float influenceAtTriangle, float lower, float upper) {
+    return compositionAlpha(0.0f, influenceAtTriangle, influenceAtTriangle, lower, upper);
+}
+
+SHARED_INLINE bool shadowSdfCounts(float influenceAtSdfHit, float lower) {
+    return compositionGate(influenceAtSdfHit, lower) >= 0.5f;
+}
+
+SHARED_INLINE bool shadowTriangleCounts(float influenceAtTriangle, float lower, float upper) {
+    return !(shadowTriangleWeight(influenceAtTriangle, lower, upper) >= 1.0f);
 }
 
 MELDRT_NAMESPACE_END

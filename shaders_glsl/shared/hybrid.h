@@ -27,11 +27,15 @@ struct HybridHit {
     uint brick;    // Hybrid-B: the brick whose field gave tSdf (32 bytes in all: the hit-attribute limit)
 };
 
-// How much blending moved the surface at p: the entry's own field there minus the blended one
-// (0 exactly for an entry whose only contributor is itself).
-SHARED_INLINE float blendInfluence(IN(GpuInstance) inst, IN(vec3) p, float blended) {
-    float own = contributorDistance(inst, fetchSdfObject(inst.objectIndex), instanceObjectPoint(inst, p), false);
-    return own - blended;
+// How much blending moved the surface at a point of field sample s: the plain union of the
+// contributors (their smallest distance) minus the blend, >= 0 for both operators. It is the same
+// for every entry of the blend, so an entry whose field reaches a neighbour's surface sees that
+// surface as unmoved (0) wherever the blend equals the union, exactly as the neighbour's own
+// entry does; measured against the entry's own field instead it would count the neighbour's
+// whole surface as "moved" and show its coarse silhouette as an outline. With the entry as its
+// only contributor it is exactly 0.
+SHARED_INLINE float blendInfluence(IN(FieldSample) s) {
+    return s.nearest - s.distance;
 }
 
 SHARED_INLINE Candidate triangleCandidate(IN(Ray) ray, bool valid, IN(TriangleHit) tri) {
@@ -74,8 +78,11 @@ SHARED_INLINE void setHybridHit(IN(Composite) c, float tS, bool triValid, IN(Tri
 }
 
 // On a hit, list is the entry's contributors (gatherContributors(entry)), for the shading.
+// shadow: the ray is a shadow ray (any hit), which sees the composed surface as composition.h's
+// shadowSdfCounts / shadowTriangleCounts decide, point by point; h then only holds t.
 SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin,
-                                            float tMax, OUT(float) tHit, OUT(HybridHit) h, OUT(ContributorList) list) {
+                                            float tMax, bool shadow, OUT(float) tHit, OUT(HybridHit) h,
+                                            OUT(ContributorList) list) {
     tHit = tMax;
     h = emptyHybridHit(tMax);
     list.count = 0u;
@@ -90,20 +97,41 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, I
     TriangleHit tri;
     bool triValid = backendHybridTriangle(worldRay, t0, t1, tri);
     list = gatherContributors(entry);
-    float tS;
-    bool sdfValid = sphereTrace(worldRay, t0, t1, list, fc.blendOperator, fc.blendRadius, false, tS);
+    // With itself as its only contributor the blend is the entry's own field, the influence is
+    // exactly 0 and every composite is the triangle candidate: no field work can change that.
+    bool blends = list.count > 1u;
+    float tS = t1;
+    bool sdfValid = blends && sphereTraceFrom(worldRay, t0, t1, list, fc.blendOperator, fc.blendRadius, false, shadow, tS);
     Candidate sdf;
     sdf.valid = sdfValid;
     sdf.t = tS;
     sdf.normal = vec3(0.0f);
     sdf.color = vec3(0.0f);
     float influence = 0.0f;
-    if (sdfValid) {
-        vec3 p = worldRay.origin + tS * worldRay.direction;
+    float triInfluence = 0.0f;
+    // The blend at the SDF hit (k = 0) and, for shadow rays, at the triangle (k = 1): one call
+    // site of the field, since shaders inline every call.
+    SHARED_DONT_UNROLL for (uint k = 0u; k < (shadow ? 2u : 1u); ++k) {
+        if (!(k == 0u ? sdfValid : (triValid && blends))) continue;
+        vec3 p = worldRay.origin + (k == 0u ? tS : tri.t) * worldRay.direction;
         FieldSample s = evalBlendedField(p, list, fc.blendOperator, fc.blendRadius, false);
-        sdf.normal = s.normal;
-        sdf.color = s.color;
-        influence = blendInfluence(inst, p, s.distance);
+        float inf = blendInfluence(s);
+        if (k == 0u) {
+            sdf.normal = s.normal;
+            sdf.color = s.color;
+            influence = inf;
+        } else {
+            triInfluence = inf;
+        }
+    }
+    if (shadow) {
+        bool sdfCounts = sdfValid && shadowSdfCounts(influence, fc.compositionLower);
+        bool triCounts = triValid && shadowTriangleCounts(triInfluence, fc.compositionLower, fc.compositionUpper);
+        float t = triCounts && (!sdfCounts || tri.t < tS) ? tri.t : tS;
+        if (!(sdfCounts || triCounts) || !(t < tMax)) return false;
+        tHit = t;
+        h.t = t;
+        return true;
     }
     Composite c = composeHit(triangleCandidate(worldRay, triValid, tri), sdf, influence, fc.compositionLower,
                              fc.compositionUpper);
@@ -114,9 +142,9 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, I
 }
 
 SHARED_INLINE bool intersectHybridEntry(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
-                                        OUT(float) tHit, OUT(HybridHit) h) {
+                                        bool shadow, OUT(float) tHit, OUT(HybridHit) h) {
     ContributorList list;
-    return intersectHybridEntryList(fc, entry, worldRay, tMin, tMax, tHit, h, list);
+    return intersectHybridEntryList(fc, entry, worldRay, tMin, tMax, shadow, tHit, h, list);
 }
 
 // The triangle hit a hybrid result stands for when it is all triangle (alpha == 0).

@@ -23,16 +23,21 @@
 MELDRT_NAMESPACE_BEGIN
 
 // The surface at a closest hit (see renderPixel); source: 0 triangle, 1 SDF, between: composed.
+// shadowT: where along the ray the shadow ray starts. A composite that mixes in its triangle lies
+// between the SDF surface and the mesh, under the blended surface, where a shadow ray would meet
+// the mesh just below it; it starts from the nearer of the two, the blended surface, instead.
 SHARED_INLINE SurfacePoint renderSurface(IN(FrameConstants) fc, IN(Ray) ray, INOUT(TriangleHit) hit,
-                                         OUT(float) source) {
+                                         OUT(float) source, OUT(float) shadowT) {
     source = hit.triangleIndex == HIT_PROCEDURAL ? 1.0f : 0.0f;
     bool hybrid = source != 0.0f && MELDRT_PIPELINE_OF(fc) != PIPELINE_SDF;
     HybridHit h = emptyHybridHit(hit.t);
+    shadowT = hit.t;
     if (hybrid) {
         h = backendHybridHit();
         source = h.alpha;
         // All triangle: shade exactly as the triangle pass does (isolated instances match it).
         if (source == 0.0f) hit = hybridTriangleHit(h);
+        else shadowT = min(h.t, h.tSdf);
     }
     // One call site per surface kind (each is inlined code in a shader): the triangle surface
     // serves a triangle hit and the triangle part of a mixed hybrid result alike.
@@ -63,9 +68,14 @@ SHARED_INLINE PixelAov renderPixel(IN(FrameConstants) fc, uvec2 pixel) {
     TriangleHit hit;
     if (!backendTraceClosest(ray, 0.0f, RAY_TMAX, fc.cullMask, hit)) return missAov(fc);
     float source;
-    SurfacePoint sp = renderSurface(fc, ray, hit, source);
+    float shadowT;
+    SurfacePoint sp = renderSurface(fc, ray, hit, source, shadowT);
     bool lit = facesLight(fc, sp);
-    if (lit && fc.shadows != 0u) lit = !backendOccluded(shadowRay(fc, sp, renderShadowOffset(source)), 0.0f, RAY_TMAX, fc.shadowMask);
+    if (lit && fc.shadows != 0u) {
+        SurfacePoint from = sp;
+        from.position = ray.origin + shadowT * ray.direction;
+        lit = !backendOccluded(shadowRay(fc, from, renderShadowOffset(source)), 0.0f, RAY_TMAX, fc.shadowMask);
+    }
     return shadeSurface(fc, hit.t, sp, lit, source);
 }
 #else
@@ -97,10 +107,13 @@ SHARED_INLINE PixelAov renderPixel(IN(FrameConstants) fc, uvec2 pixel) {
         }
         if (!any) return missAov(fc);
         hit = found;
-        sp = renderSurface(fc, ray, hit, source);
+        float shadowT;
+        sp = renderSurface(fc, ray, hit, source, shadowT);
         lit = facesLight(fc, sp);
         if (!lit) break;
-        ray = shadowRay(fc, sp, renderShadowOffset(source));
+        SurfacePoint from = sp;
+        from.position = ray.origin + shadowT * ray.direction;
+        ray = shadowRay(fc, from, renderShadowOffset(source));
     }
     return shadeSurface(fc, hit.t, sp, lit, source);
 }

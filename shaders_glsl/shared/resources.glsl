@@ -103,6 +103,11 @@ bool backendHybridTriangle(Ray ray, float tMin, float tMax, out TriangleHit hit)
 // each accepted hit is closer than the ones before, so the last one written is the closest.
 HybridHit g_hybridHit;
 
+// Whether the walk under way is a shadow ray (any hit), which sees hybrid entries through
+// composition.h's shadow rule. The compute backend's single trace site sets it per ray; the rt
+// intersection shaders read their ray flags instead.
+bool g_shadowRay = false;
+
 #ifdef MELDRT_SPECIALIZED_TRACE
 // The contributors of the entry of g_hybridHit / of the closest SDF-only hit, gathered by its
 // intersection, so the shading need not walk the proximity BVH again (render_pixel.h).
@@ -125,9 +130,9 @@ bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, 
     HybridHit h;
     bool found;
     if (MELDRT_PIPELINE_OF(frame) == PIPELINE_HYBRID_A) {
-        found = intersectHybridEntryList(frame, entry, worldRay, tMin, tMax, tHit, h, list);
+        found = intersectHybridEntryList(frame, entry, worldRay, tMin, tMax, g_shadowRay, tHit, h, list);
     } else {
-        found = intersectBrickEntryList(frame, entry, worldRay, tMin, tMax, tHit, h, list);
+        found = intersectBrickEntryList(frame, entry, worldRay, tMin, tMax, g_shadowRay, tHit, h, list);
     }
     if (found) {
         g_hybridHit = h;
@@ -140,7 +145,7 @@ bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, 
 // MELDRT_BRICK_PIPELINE selects Hybrid-B's bricks (bricks.rint), otherwise sphere tracing.
 bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, out float tHit) {
     HybridHit h;
-    bool found = intersectBrickEntry(frame, entry, worldRay, tMin, tMax, tHit, h);
+    bool found = intersectBrickEntry(frame, entry, worldRay, tMin, tMax, g_shadowRay, tHit, h);
     if (found) g_hybridHit = h;
     return found;
 }
@@ -148,7 +153,7 @@ bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, 
 bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, out float tHit) {
     if (frame.pipeline != PIPELINE_HYBRID_A) return intersectSdfEntry(frame, entry, worldRay, tMin, tMax, tHit);
     HybridHit h;
-    if (!intersectHybridEntry(frame, entry, worldRay, tMin, tMax, tHit, h)) return false;
+    if (!intersectHybridEntry(frame, entry, worldRay, tMin, tMax, g_shadowRay, tHit, h)) return false;
     g_hybridHit = h;
     return true;
 }

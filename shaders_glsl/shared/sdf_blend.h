@@ -41,6 +41,7 @@ struct FieldSample {
     float distance;
     vec3 normal;
     vec3 color;
+    float nearest; // the smallest contributor distance (the plain union's); SDF_FAR_DISTANCE if none
 };
 
 SHARED_INLINE float lseSharpness(float radius) {
@@ -142,6 +143,7 @@ SHARED_INLINE FieldSample blendFinish(IN(BlendAccumulator) acc, uint op, float r
     s.distance = distanceBlendFinish(acc.dist, op, radius);
     s.normal = sdfSafeNormalize(acc.normal, acc.nearestNormal);
     s.color = acc.dist.count == 0u ? vec3(0.0f) : acc.color / acc.dist.weightSum;
+    s.nearest = acc.nearest;
     return s;
 }
 

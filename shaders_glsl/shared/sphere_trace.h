@@ -55,7 +55,12 @@ SHARED_CONST uint SPHERE_TRACE_PHASE_MARCH = 0u;
 SHARED_CONST uint SPHERE_TRACE_PHASE_PROBE = 1u;
 SHARED_CONST uint SPHERE_TRACE_PHASE_REFINE = 2u;
 
-// The march, with its outcome. A ray that starts inside (field < 0 at tEnter) hits at tEnter.
+// The march, with its outcome. A ray that starts inside (field < 0 at tEnter) hits at tEnter,
+// unless fromOutside: then it first leaves that solid (steps of |field| plus one tolerance until
+// the field exceeds the tolerance, so the exit crossing is never reported) and reports the first
+// surface it then enters.
+// Shadow rays of composed surfaces need that: their origin can lie just inside the blended
+// solid where the triangle is the surface shown (see composition.h).
 //
 // Refinement: the first point tA within tolerance is outside (dA >= 0). If the field is negative
 // at tB, one probe length further, SPHERE_TRACE_REFINE_STEPS Illinois steps (regula falsi that
@@ -67,7 +72,7 @@ SHARED_CONST uint SPHERE_TRACE_PHASE_REFINE = 2u;
 // refinement. Shader compilers inline everything, so a single call site of the field keeps the
 // shader several times smaller than separate march and refinement loops would.
 SHARED_INLINE SphereTraceResult sphereTraceMarch(IN(Ray) ray, float tEnter, float tExit, IN(ContributorList) list,
-                                                 uint op, float radius, bool fine) {
+                                                 uint op, float radius, bool fine, bool fromOutside) {
     SphereTraceResult r;
     r.status = SPHERE_TRACE_MISS;
     r.t = tEnter;
@@ -78,6 +83,7 @@ SHARED_INLINE SphereTraceResult sphereTraceMarch(IN(Ray) ray, float tEnter, floa
     uint phase = SPHERE_TRACE_PHASE_MARCH;
     uint refined = 0u;
     int kept = 0; // which end the last refinement step kept: -1 tA, +1 tB
+    bool leaving = false; // fromOutside, started inside: still on the way out
     for (uint i = 0u; i < SPHERE_TRACE_MAX_STEPS + 1u + SPHERE_TRACE_REFINE_STEPS; ++i) {
         float tEval = phase == SPHERE_TRACE_PHASE_MARCH ? t
                     : (phase == SPHERE_TRACE_PHASE_PROBE ? tB : sphereTraceSecant(tA, dA, tB, dB));
@@ -86,10 +92,17 @@ SHARED_INLINE SphereTraceResult sphereTraceMarch(IN(Ray) ray, float tEnter, floa
             r.steps += 1u;
             r.t = t;
             if (r.steps == 1u && d < 0.0f) {
-                r.status = SPHERE_TRACE_HIT;
-                return r;
+                if (!fromOutside) {
+                    r.status = SPHERE_TRACE_HIT;
+                    return r;
+                }
+                leaving = true;
             }
-            if (d < sphereTraceTolerance(t)) {
+            if (leaving && !(d > sphereTraceTolerance(t))) {
+                // |d| bounds the distance to the exit crossing; the tolerance on top carries the
+                // march past it, so the surface it leaves is never taken for one it enters.
+                t += sphereTraceTolerance(t) + abs(d);
+            } else if (d < sphereTraceTolerance(t)) {
                 r.status = SPHERE_TRACE_HIT;
                 if (!(d > 0.0f)) return r; // on the surface, or a rounding step just inside it
                 tA = t;
@@ -97,8 +110,11 @@ SHARED_INLINE SphereTraceResult sphereTraceMarch(IN(Ray) ray, float tEnter, floa
                 tB = t + SPHERE_TRACE_PROBE * sphereTraceTolerance(t);
                 phase = SPHERE_TRACE_PHASE_PROBE;
                 continue;
+            } else {
+                // Outside (and out of any starting solid): an ordinary step.
+                leaving = false;
+                t += d;
             }
-            t += d;
             if (t > tExit) return r;
             if (r.steps == SPHERE_TRACE_MAX_STEPS) {
                 r.status = SPHERE_TRACE_EXHAUSTED;
@@ -136,11 +152,16 @@ SHARED_INLINE SphereTraceResult sphereTraceMarch(IN(Ray) ray, float tEnter, floa
 // Sphere traces ray (unit world direction) over [tEnter, tExit] through the blended field of
 // `list` (operator op, radius, fine grids or coarse). On a hit, tHit is the refined distance
 // (within [tEnter, tExit + SPHERE_TRACE_PROBE * tolerance]); on a miss it is tExit.
-SHARED_INLINE bool sphereTrace(IN(Ray) ray, float tEnter, float tExit, IN(ContributorList) list, uint op, float radius,
-                               bool fine, OUT(float) tHit) {
-    SphereTraceResult r = sphereTraceMarch(ray, tEnter, tExit, list, op, radius, fine);
+SHARED_INLINE bool sphereTraceFrom(IN(Ray) ray, float tEnter, float tExit, IN(ContributorList) list, uint op,
+                                   float radius, bool fine, bool fromOutside, OUT(float) tHit) {
+    SphereTraceResult r = sphereTraceMarch(ray, tEnter, tExit, list, op, radius, fine, fromOutside);
     tHit = r.status == SPHERE_TRACE_HIT ? r.t : tExit;
     return r.status == SPHERE_TRACE_HIT;
+}
+
+SHARED_INLINE bool sphereTrace(IN(Ray) ray, float tEnter, float tExit, IN(ContributorList) list, uint op, float radius,
+                               bool fine, OUT(float) tHit) {
+    return sphereTraceFrom(ray, tEnter, tExit, list, op, radius, fine, false, tHit);
 }
 
 MELDRT_NAMESPACE_END

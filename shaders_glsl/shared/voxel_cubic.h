@@ -101,6 +101,11 @@ SHARED_INLINE float voxelCubicEval(IN(vec4) c, float t) {
     return ((c.w * t + c.z) * t + c.y) * t + c.x;
 }
 
+// Its derivative at t: > 0 where the ray leaves the solid (the field rises along it).
+SHARED_INLINE float voxelCubicSlope(IN(vec4) c, float t) {
+    return (3.0f * c.w * t + 2.0f * c.z) * t + c.y;
+}
+
 // The real roots r0 <= r1 of the derivative 3 c3 t^2 + 2 c2 t + c1, clamped to [t0, t1]; a missing
 // root (no real roots, c3 = 0, constant derivative) is reported as t1. Uses the cancellation-free
 // form q = -(B + sign(B) sqrt(B^2 - 4AC)) / 2, roots q / A and C / q (so c3 ~ 0 gives the linear root

@@ -69,9 +69,9 @@ echo "Xvfb on $DISPLAY"
 for backend in rt compute; do
   shot="$tmp/demo_$backend.png"; ref="$tmp/render_$backend.png"
   expect 0 "wrote .*demo_$backend.png \(256x144, pipeline triangle" \
-    "$meldrt" demo "$scene" --backend "$backend" --frames 30 --screenshot "$shot" --no-overlay --size $size --time 1.5
+    "$meldrt" demo "$scene" --pipeline triangle --backend "$backend" --frames 30 --screenshot "$shot" --no-overlay --size $size --time 1.5
   echo "$backend demo: $(grep -E 'mean frame time' <<<"$last_output")"
-  expect 0 "wrote" "$meldrt" render "$scene" --backend "$backend" -o "$tmp/render_$backend.exr" --png "$ref" --size $size --time 1.5
+  expect 0 "wrote" "$meldrt" render "$scene" --pipeline triangle --backend "$backend" -o "$tmp/render_$backend.exr" --png "$ref" --size $size --time 1.5
   if out=$("$compare" "$shot" "$ref" "${tolerance[@]}" --diff "$tmp/diff_$backend.png"); then
     passes=$((passes + 1)); echo "$backend screenshot vs render: $out"
   else
@@ -94,7 +94,7 @@ expect 0 "pass source" "$meldrt" demo "$scene" --pipeline hybrid-a --pass source
 
 # --- resized while rendering (and the surface-lost path once), overlay on, vsync off: clean exit,
 # final image at the final size ---
-expect 0 "wrote .*resize.png \(256x144" "$meldrt" demo "$scene" --test-resize --frames 24 --no-vsync --size $size \
+expect 0 "wrote .*resize.png \(256x144" "$meldrt" demo "$scene" --pipeline triangle --test-resize --frames 24 --no-vsync --size $size \
   --screenshot "$tmp/resize.png"
 if grep -q "validation" <<<"$last_output"; then fail "resize run printed validation messages"; fi
 grep -q "surface recreated" <<<"$last_output" || fail "resize run did not recreate the surface"
@@ -104,7 +104,7 @@ done
 
 # --- every switch key (pipeline, pass, Hybrid-B refused, blend, instances, bricks, vsync, both
 # backends, animation, overlay) and camera moves, overlay on: clean exit, no validation message ---
-expect 0 "backend: compute" "$meldrt" demo "$scene" --test-switches --frames 75 --size $size
+expect 0 "backend: compute" "$meldrt" demo "$scene" --pipeline triangle --test-switches --frames 75 --size $size
 for status in "pass view: source" "pipeline( hybrid-b: not implemented yet|: hybrid-b)" "blend radius 0.225" \
               "instance added" "instance removed" "backend: rt" "pipeline: sdf-only" "vsync off" "camera orbit"; do
   grep -qE "$status" <<<"$last_output" || fail "switch run: no '$status'"
@@ -117,7 +117,7 @@ grep -q "brick slots" <<<"$last_output" || fail "budget fallback: no budget mess
 [ -s "$tmp/budget.png" ] || fail "budget fallback: no screenshot"
 
 # --- Ctrl-C: SIGINT ends the loop cleanly ---
-timeout 120 "$meldrt" demo "$scene" --size $size > "$tmp/sigint.log" 2>&1 &
+timeout 120 "$meldrt" demo "$scene" --pipeline triangle --size $size > "$tmp/sigint.log" 2>&1 &
 demo_pid=$!
 sleep 4 # past start-up: the handler is installed before the window opens
 kill -INT "$demo_pid" 2>/dev/null
@@ -125,7 +125,7 @@ wait "$demo_pid"; rc=$?
 if [ "$rc" -eq 0 ] && grep -q "interrupted" "$tmp/sigint.log"; then passes=$((passes + 1)); else fail "SIGINT -> exit $rc: $(tail -n 5 "$tmp/sigint.log")"; fi
 
 # --- SIGTERM before the last frame: a clean exit, and no screenshot (never a partial one) ---
-timeout 120 "$meldrt" demo "$scene" --size $size --frames 100000 --screenshot "$tmp/term/shot.png" > "$tmp/sigterm.log" 2>&1 &
+timeout 120 "$meldrt" demo "$scene" --pipeline triangle --size $size --frames 100000 --screenshot "$tmp/term/shot.png" > "$tmp/sigterm.log" 2>&1 &
 demo_pid=$!
 sleep 4
 kill -TERM "$demo_pid" 2>/dev/null

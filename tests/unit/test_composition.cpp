@@ -282,6 +282,36 @@ TEST_CASE("composition: default thresholds are 0.6 and 2 coarse voxels", "[compo
     CHECK(std::isfinite(gpu::defaultCompositionUpper(0)));
 }
 
+TEST_CASE("composition: shadow rays see the blended surface where it moved, triangles where it does not cover them",
+          "[composition]") {
+    using gpu::shadowSdfCounts;
+    using gpu::shadowTriangleCounts;
+    // Nothing blends (influence exactly 0): the SDF casts no shadow, every triangle does, as in
+    // the triangle pass.
+    CHECK_FALSE(shadowSdfCounts(0.0f, kLower));
+    CHECK(shadowTriangleCounts(0.0f, kLower, kUpper));
+    // The SDF counts from the gate's half-open point on (the lone-candidate rule of composeHit).
+    CHECK_FALSE(shadowSdfCounts(0.49f * kLower, kLower));
+    CHECK(shadowSdfCounts(0.5f * kLower, kLower));
+    CHECK(shadowSdfCounts(10.0f * kUpper, kLower));
+    // A triangle stops casting once the blended surface covers it by upper.
+    CHECK(shadowTriangleCounts(0.99f * kUpper, kLower, kUpper));
+    CHECK_FALSE(shadowTriangleCounts(kUpper, kLower, kUpper));
+    CHECK_FALSE(shadowTriangleCounts(10.0f * kUpper, kLower, kUpper));
+    // No influence is judged "neither": the ranges overlap, so no light leaks between them.
+    Rng rng(11);
+    for (int i = 0; i < 10000; ++i) {
+        float lower = uniform(rng, 0.0f, 0.05f), upper = lower + uniform(rng, 0.0f, 0.05f);
+        float influence = uniform(rng, -0.01f, 0.2f);
+        INFO("lower " << lower << " upper " << upper << " influence " << influence);
+        REQUIRE((shadowSdfCounts(influence, lower) || shadowTriangleCounts(influence, lower, upper)));
+    }
+    // NaN: the triangle casts its shadow and the SDF none, as composeHit keeps the triangle.
+    float nan = std::numeric_limits<float>::quiet_NaN();
+    CHECK_FALSE(shadowSdfCounts(nan, kLower));
+    CHECK(shadowTriangleCounts(nan, kLower, kUpper));
+}
+
 TEST_CASE("composition.h compiles as GLSL", "[composition][glsl]") {
     test::requireCompilesAsGlsl("compose", R"(#version 460
 #extension GL_GOOGLE_include_directive : require

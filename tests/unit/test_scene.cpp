@@ -500,7 +500,7 @@ TEST_CASE("the repository's default scene loads", "[scene]") {
     Scene s = loadScene(fs::path(MELDRT_SOURCE_DIR) / "scenes/default.json");
     CHECK(s.render.width == 512);
     CHECK(s.render.height == 288);
-    CHECK(s.pipeline == PipelineKind::Triangle);
+    CHECK(s.pipeline == PipelineKind::HybridA); // the first image a user sees shows a blend
     CHECK(s.blend.op == BlendOperator::Quadratic);
     CHECK(s.blend.radius == 0.18f);
     CHECK(s.objects.size() >= 4);

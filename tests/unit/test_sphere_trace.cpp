@@ -190,7 +190,7 @@ TEST_CASE("grazing rays over a face: hits before the face, and no march passes i
         float length = uniform(rng, 0.05f, 2.0f);
         glm::vec3 origin = target - dir * length; // above y = 1 until t = length: the face is the first crossing
         gpu::SphereTraceResult r = gpu::sphereTraceMarch(rayOf(origin, dir), 0.0f, length + 1.0f, listOf(1),
-                                                         gpu::BLEND_LSE, 0.1f, false);
+                                                         gpu::BLEND_LSE, 0.1f, false, false);
         float tol = gpu::sphereTraceTolerance(length);
         INFO("ray " << i << " phi " << phi / deg << " deg, face at " << length << ", status " << r.status << " t " << r.t
                     << " steps " << r.steps);
@@ -241,7 +241,7 @@ TEST_CASE("blended scenes: dense sampling finds no surface before the reported h
             uint32_t op = i % 2 ? gpu::BLEND_LSE : gpu::BLEND_QUADRATIC;
             auto f = [&](float t) { return gpu::evalBlendedDistance(origin + t * dir, list, op, radius, false); };
             if (f(0.0f) < 0.0f) continue;
-            gpu::SphereTraceResult r = gpu::sphereTraceMarch(rayOf(origin, dir), 0.0f, 4.0f, list, op, radius, false);
+            gpu::SphereTraceResult r = gpu::sphereTraceMarch(rayOf(origin, dir), 0.0f, 4.0f, list, op, radius, false, false);
             bool hit = r.status == gpu::SPHERE_TRACE_HIT;
             float t = r.t;
             float end = r.status == gpu::SPHERE_TRACE_MISS ? 4.0f : t; // exhausted: checked up to where it stopped
@@ -262,4 +262,48 @@ TEST_CASE("blended scenes: dense sampling finds no surface before the reported h
     INFO(hits << " hits, " << misses << " misses");
     CHECK(hits > 400);
     CHECK(misses > 100);
+}
+
+TEST_CASE("fromOutside: a ray that starts inside leaves that solid and hits the next surface it enters", "[sphere-trace]") {
+    CpuSdfScene scene = sceneOf({{glm::mat4(1.0f), gpu::SDF_KIND_TORUS}}, 0.0f);
+    CpuSdfScene::Bind bind(scene);
+    gpu::Ray ray = rayOf(glm::vec3(0.0f, 0.0f, -5.0f), glm::vec3(0.0f, 0.0f, 1.0f));
+    float t = -1.0f;
+    // From the near tube's centre (z = -0.28): out at z = -0.16, into the far tube at z = +0.16.
+    REQUIRE(gpu::sphereTraceFrom(ray, 5.0f - 0.28f, 10.0f, listOf(1), gpu::BLEND_QUADRATIC, 0.1f, false, true, t));
+    CHECK(std::fabs(t - (5.0f + 0.16f)) < 1e-4f);
+    // The exit at z = -0.16 is never reported, not even when the interval ends just past it.
+    CHECK_FALSE(gpu::sphereTraceFrom(ray, 5.0f - 0.28f, 5.0f, listOf(1), gpu::BLEND_QUADRATIC, 0.1f, false, true, t));
+    CHECK(t == 5.0f);
+    // Starting outside, fromOutside changes nothing.
+    float plain = -1.0f;
+    REQUIRE(gpu::sphereTraceFrom(ray, 0.0f, 10.0f, listOf(1), gpu::BLEND_QUADRATIC, 0.1f, false, true, t));
+    REQUIRE(gpu::sphereTrace(ray, 0.0f, 10.0f, listOf(1), gpu::BLEND_QUADRATIC, 0.1f, false, plain));
+    CHECK(t == plain);
+    // Random rays from points inside the tube: the reported hit is outside-to-inside, and the
+    // field is non-negative on a dense sampling between the exit and the hit.
+    Rng rng(7);
+    int hits = 0;
+    for (int i = 0; i < 500; ++i) {
+        float a = uniform(rng, 0.0f, 6.2831853f);
+        glm::vec3 centre(0.28f * std::cos(a), 0.0f, 0.28f * std::sin(a));
+        glm::vec3 origin = centre + 0.08f * randomUnit(rng);
+        glm::vec3 dir = randomUnit(rng);
+        auto f = [&](float s) {
+            return gpu::evalBlendedDistance(origin + s * dir, listOf(1), gpu::BLEND_QUADRATIC, 0.1f, false);
+        };
+        REQUIRE(f(0.0f) < 0.0f);
+        float tHit = 0.0f;
+        if (!gpu::sphereTraceFrom(rayOf(origin, dir), 0.0f, 3.0f, listOf(1), gpu::BLEND_QUADRATIC, 0.1f, false, true, tHit))
+            continue;
+        hits++;
+        INFO("ray " << i << " hit at " << tHit);
+        float exit = 0.0f;
+        while (exit < tHit && f(exit) < 0.0f) exit += 1e-4f;
+        CHECK(exit < tHit);
+        CHECK(f(tHit - 2e-3f) > 0.0f);   // approached from outside ...
+        CHECK(f(tHit + 2e-3f) < 2e-3f); // ... and entering
+        for (float s = exit + 2e-3f; s < tHit - 2e-3f; s += 1e-3f) REQUIRE(f(s) > -1e-5f);
+    }
+    CHECK(hits > 10); // some rays cross the ring's hole to its far side (29 of 500 with this seed)
 }

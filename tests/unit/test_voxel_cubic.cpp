@@ -662,3 +662,23 @@ void main() {
 }
 )");
 }
+
+TEST_CASE("voxel cubic: the slope is the derivative along the ray (> 0 where the ray leaves the solid)", "[voxel-cubic]") {
+    Rng rng(20261215u);
+    double worst = 0.0;
+    for (int i = 0; i < 20000; ++i) {
+        Voxel v = randomVoxel(rng);
+        Segment s = randomSegment(rng);
+        glm::vec4 c = gpu::voxelCubicCoefficients(v.lo, v.hi, s.o, s.d);
+        double t = 0.5 * (double(s.t0) + double(s.t1));
+        double h = 1e-3;
+        double numeric = (cubicD(c, t + h) - cubicD(c, t - h)) / (2.0 * h);
+        // The trilinear gradient dotted with the direction is the same derivative.
+        glm::vec3 g = gpu::voxelTrilinearGradient(v.lo, v.hi, s.o + float(t) * s.d);
+        double viaGradient = double(glm::dot(g, s.d));
+        double slope = double(gpu::voxelCubicSlope(c, float(t)));
+        worst = std::max({worst, std::abs(slope - numeric), std::abs(slope - viaGradient)});
+    }
+    INFO("worst slope error " << worst);
+    CHECK(worst <= 1e-3);
+}
