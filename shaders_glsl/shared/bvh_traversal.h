@@ -228,6 +228,29 @@ SHARED_INLINE ChildVisit visitChildrenBoxes(uint leftIndex, float tl, bool hl, f
     return visit;
 }
 
+// The box tests of an interior node's two children, made in one loop (one read site), kept by
+// name: arrays indexed by the loop counter would be local memory in llvmpipe's code.
+//
+// The walks below read the visited node only for its first/count: the root's own box is not
+// tested (its children's boxes lie inside it and are tested instead, one step later), so the
+// read of the visited node needs no bounds and llvmpipe drops those loads (6 of 8 words).
+struct BvhChildTests {
+    float t0;
+    float t1;
+    bool hit0;
+    bool hit1;
+};
+
+SHARED_INLINE void storeChildTest(INOUT(BvhChildTests) tests, uint c, bool h, float t) {
+    if (c == 0u) {
+        tests.hit0 = h;
+        tests.t0 = t;
+    } else {
+        tests.hit1 = h;
+        tests.t1 = t;
+    }
+}
+
 // Walks one mesh BVH with an object-space ray, using hit.t as the current tMax. Records closer
 // hits in `hit`; with anyHit it returns at the first one.
 SHARED_INLINE bool traceMeshBvh(IN(Ray) ray, IN(GpuMesh) mesh, uint instanceIndex, float tMin, bool anyHit,
@@ -243,19 +266,19 @@ SHARED_INLINE bool traceMeshBvh(IN(Ray) ray, IN(GpuMesh) mesh, uint instanceInde
     uint nodeIndex = 0u;
     while (haveNode) {
         BvhNode node = fetchMeshNode(mesh.nodeOffset + nodeIndex);
-        if (root) { // the root's own box (children are tested by their parent)
-            float tRoot;
-            if (isEmptyBvhRoot(node) || !intersectAabb(ray, pre.invDir, node.lo, node.hi, tMin, hit.t, tRoot)) return false;
+        if (root) { // an empty mesh (the root box is not tested: see BvhChildTests)
+            if (isEmptyBvhRoot(node)) return false;
             root = false;
         }
         if (node.count == 0u) {
-            float tc[2];
-            bool hc[2];
+            BvhChildTests tests;
             SHARED_DONT_UNROLL for (uint c = 0u; c < 2u; ++c) {
                 BvhNode child = fetchMeshNode(mesh.nodeOffset + node.first + c);
-                hc[c] = intersectAabb(ray, pre.invDir, child.lo, child.hi, tMin, hit.t, tc[c]);
+                float t;
+                bool h = intersectAabb(ray, pre.invDir, child.lo, child.hi, tMin, hit.t, t);
+                storeChildTest(tests, c, h, t);
             }
-            ChildVisit visit = visitChildrenBoxes(node.first, tc[0], hc[0], tc[1], hc[1]);
+            ChildVisit visit = visitChildrenBoxes(node.first, tests.t0, tests.hit0, tests.t1, tests.hit1);
             if (visit.hits == 2u && sp < BVH_STACK_SIZE) { // the guard never fails: depth <= BVH_MAX_DEPTH
                 stackNode[sp] = visit.farIndex;
                 stackT[sp] = visit.farT;
@@ -366,19 +389,18 @@ SHARED_INLINE bool WALK(IN(Ray) worldRay, float tMin, float tMax, uint cullMask,
     while (haveNode) { \
         BvhNode node = fetchInstanceNode(nodeIndex); \
         if (root) { \
-            float tRoot; \
-            if (isEmptyBvhRoot(node) || !intersectAabb(worldRay, invDir, node.lo, node.hi, tMin, hit.t, tRoot)) \
-                return false; \
+            if (isEmptyBvhRoot(node)) return false; \
             root = false; \
         } \
         if (node.count == 0u) { \
-            float tc[2]; \
-            bool hc[2]; \
+            BvhChildTests tests; \
             SHARED_DONT_UNROLL for (uint c = 0u; c < 2u; ++c) { \
                 BvhNode child = fetchInstanceNode(node.first + c); \
-                hc[c] = intersectAabb(worldRay, invDir, child.lo, child.hi, tMin, hit.t, tc[c]); \
+                float t; \
+                bool h = intersectAabb(worldRay, invDir, child.lo, child.hi, tMin, hit.t, t); \
+                storeChildTest(tests, c, h, t); \
             } \
-            ChildVisit visit = visitChildrenBoxes(node.first, tc[0], hc[0], tc[1], hc[1]); \
+            ChildVisit visit = visitChildrenBoxes(node.first, tests.t0, tests.hit0, tests.t1, tests.hit1); \
             if (visit.hits == 2u && sp < BVH_STACK_SIZE) { \
                 stackNode[sp] = visit.farIndex; \
                 stackT[sp] = visit.farT; \
