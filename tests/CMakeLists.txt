@@ -11,6 +11,9 @@ add_custom_command(OUTPUT ${MELDRT_OPEN_MESH_FILES}
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/open_meshes/convert.sh" "${MELDRT_OPEN_MESH_DIR}"
   DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/open_meshes/convert.sh" COMMENT "Converting open test meshes to GLB")
 add_custom_target(meldrt_open_meshes DEPENDS ${MELDRT_OPEN_MESH_FILES})
+# Times one SDF build per run, for the sign methods' cost in docs/sdf-sign.md (not a test).
+add_executable(meldrt_sign_timing open_meshes/sign_timing.cpp)
+target_link_libraries(meldrt_sign_timing PRIVATE meldrt_cpu)
 
 # CPU unit tests: no Vulkan, so they also run under the sanitizer preset.
 file(GLOB MELDRT_UNIT_TESTS CONFIGURE_DEPENDS unit/*.cpp)

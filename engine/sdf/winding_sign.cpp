@@ -77,11 +77,11 @@ void Classifier::evaluateCorners(const std::vector<glm::uvec3>& cubes, uint32_t 
 
 // True (and the box filled) when no surface can enter the cube and its corners agree with margin.
 bool Classifier::resolve(const glm::uvec3& o, uint32_t s) {
-    const double diagonal = std::sqrt(3.0) * double(s) / double(n_);
+    const double halfDiagonal = 0.5 * std::sqrt(3.0) * double(s) / double(n_);
     float lo = 1e30f, hi = -1e30f;
     for (uint32_t k = 0; k < 8; ++k) {
         const glm::uvec3 c = o + s * glm::uvec3(k & 1, (k >> 1) & 1, k >> 2);
-        if (!(unsignedDistance(c) > diagonal)) return false;
+        if (!(unsignedDistance(c) > halfDiagonal)) return false;
         lo = std::min(lo, cache_[cacheIndex(c)]);
         hi = std::max(hi, cache_[cacheIndex(c)]);
     }

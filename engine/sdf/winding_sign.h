@@ -3,14 +3,14 @@
 //
 // Evaluating w at all n^3 voxel centres would cost seconds per million voxels, so the grid is
 // classified adaptively: cubes of 16^3 voxels, halved until a cube is "resolved", i.e. the
-// surface cannot enter it (every corner's unsigned distance exceeds the cube's diagonal) and
-// w at all 8 corners is on the same side of 0.5 by at least kWindingSignMargin. A resolved
-// cube takes its corners' side; cubes still unresolved at 2 voxels have every voxel evaluated.
-// Only a thin shell around the surface and the regions where w is close to 0.5 (near holes)
-// get per-voxel evaluations. w is harmonic off the surface, and no surface crosses a resolved
-// cube, so a sign change inside one would need w to swing by 2 * margin across a cube whose
-// corners are a diagonal away from the surface; the tests check the result against the exact
-// winding number.
+// surface cannot enter it (every corner's unsigned distance exceeds half the cube's diagonal,
+// so every point of the cube is off the surface) and w at all 8 corners is on the same side of
+// 0.5 by at least kWindingSignMargin. A resolved cube takes its corners' side; cubes still
+// unresolved at 2 voxels have every voxel evaluated. Only a thin shell around the surface and
+// the regions where w is close to 0.5 (near holes) get per-voxel evaluations. w is harmonic
+// off the surface, and no surface crosses a resolved cube, so a sign change inside one would
+// need w to swing by 2 * margin between its corners without the corners showing it; the tests
+// check the result against the exact winding number.
 #pragma once
 
 #include "scene/mesh.h"

@@ -20,6 +20,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <initializer_list>
 #include <map>
 #include <random>
 #include <tuple>
@@ -29,11 +30,18 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Sanitizer / unoptimised builds test a tenth of the points (the exact sum dominates).
+// Sanitizer / unoptimised builds (an order of magnitude slower) check smaller grids and fewer
+// points; the optimised build checks the 64^3 coarse grids at 125k points in all.
 #if defined(__SANITIZE_ADDRESS__) || !defined(__OPTIMIZE__)
-constexpr size_t kPointsPerMesh = 2500;
+constexpr size_t kPointsPerMesh = 1000;
+constexpr uint32_t kGridResolution = 24;
+constexpr std::initializer_list<uint32_t> kClosedResolutions = {24};
+constexpr uint32_t kClassifyResolution = 40;
 #else
 constexpr size_t kPointsPerMesh = 25000; // 5 meshes: 125k points
+constexpr uint32_t kGridResolution = 64;
+constexpr std::initializer_list<uint32_t> kClosedResolutions = {24, 64};
+constexpr uint32_t kClassifyResolution = 96;
 #endif
 
 Mesh loadNormalised(const fs::path& file) {
@@ -115,20 +123,21 @@ TEST_CASE("open meshes: the grid's sign is the exact winding number's", "[sdf-si
         REQUIRE(fs::exists(file));
         const Mesh mesh = loadNormalised(file);
         const size_t open = boundaryEdgeCount(mesh);
-        const float band = 0.1f + 3.0f / 64.0f; // the coarse grids' band (sdfGridBand(64))
+        const uint32_t n = kGridResolution;
+        const float band = 0.1f + 3.0f / float(n); // the renderers' band (sdfGridBand)
         const auto t0 = std::chrono::steady_clock::now();
-        const DenseGrid winding = buildMeshSdf(mesh, 64, band, SdfSign::Winding);
+        const DenseGrid winding = buildMeshSdf(mesh, n, band, SdfSign::Winding);
         const auto t1 = std::chrono::steady_clock::now();
-        const DenseGrid flood = buildMeshSdf(mesh, 64, band, SdfSign::Flood);
+        const DenseGrid flood = buildMeshSdf(mesh, n, band, SdfSign::Flood);
         const SignCheck c = checkSigns(mesh, winding, flood, kPointsPerMesh);
-        std::printf("[sdf-sign] %s: %zu triangles, %zu boundary edges; n=64 winding build %.0f ms; %zu points "
+        std::printf("[sdf-sign] %s: %zu triangles, %zu boundary edges; n=%u winding build %.0f ms; %zu points "
                     "(%zu inside): winding sign wrong at %zu, flood fill wrong at %zu\n",
-                    file.filename().c_str(), mesh.triangles.size(), open,
+                    file.filename().c_str(), mesh.triangles.size(), open, n,
                     std::chrono::duration<double, std::milli>(t1 - t0).count(), c.tested, c.inside,
                     c.windingMismatches, c.floodMismatches);
         CHECK(open > 0);
         CHECK(c.tested == kPointsPerMesh);
-        CHECK(c.inside > c.tested / 100);
+        CHECK(c.inside * 400 >= c.tested); // thin models (the spider) have few inside voxels
         CHECK(c.windingMismatches == 0);
         total += c.tested;
     }
@@ -181,7 +190,7 @@ TEST_CASE("closed meshes: the winding sign changes only voxels OpenVDB got wrong
     REQUIRE(boundaryEdgeCount(duck) == 0);
     const Mesh box = makeBoxMesh(0.3f), sphere = makeSphereMesh(0.37f);
     for (const Mesh* mesh : {&box, &sphere, &duck})
-        for (uint32_t n : {24u, 64u}) {
+        for (uint32_t n : kClosedResolutions) {
             const float band = 0.1f + 3.0f / float(n);
             const DenseGrid a = buildMeshSdf(*mesh, n, band, SdfSign::Winding);
             const DenseGrid b = buildMeshSdf(*mesh, n, band, SdfSign::Flood);
@@ -233,7 +242,7 @@ TEST_CASE("winding classification evaluates a fraction of the voxels", "[sdf-sig
     // The adaptive cubes are what makes the sign affordable at 256^3; a regression to per-voxel
     // evaluation would still be correct but many times slower.
     const Mesh suzanne = loadNormalised(fs::path(MELDRT_SOURCE_DIR) / "scenes/assets/suzanne.glb");
-    const uint32_t n = 96;
+    const uint32_t n = kClassifyResolution;
     const float band = 0.1f + 3.0f / float(n);
     const DenseGrid flood = buildMeshSdf(suzanne, n, band, SdfSign::Flood);
     WindingSignStats stats;
