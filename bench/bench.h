@@ -41,6 +41,7 @@ struct BenchOptions {
     std::filesystem::path model;  // default: the source tree's scenes/assets/suzanne.glb
     float timeStepS = 1.0f / 60.0f; // animated frames advance by this much
     bool quick = false, thesis = false, validation = false, help = false;
+    bool exactReference = true; // --no-exact-reference turns the exact-distance quality columns off
     std::string preset = "default"; // default | quick | thesis
     std::string commandLine;        // as typed, for the report
     // --cold-start: only the cold-start table (see cold_start.h), into its own default folder.
@@ -71,6 +72,23 @@ struct Quality {
     double differing = 0.0;  // fraction of mask pixels with any channel differing by > 1/255
 };
 
+// One method's image against the exact-distance reference (frame/exact_blend.h) inside the
+// blend region: the field from closest-point distances and the winding-number sign, no grid.
+struct ExactError {
+    uint64_t pixels = 0;       // blend-region pixels
+    uint64_t sameSurface = 0;  // both hit, |Z - Z_ref| <= kExactSurfaceZ
+    double hitMismatch = 0.0;  // fraction of pixels where exactly one of them hits
+    double otherSurface = 0.0; // fraction where both hit but more than kExactSurfaceZ apart (a
+                               // bridge seen by one only, the floor behind it seen by the other)
+    double zMae = 0.0;         // mean |Z - Z_ref| over sameSurface, world units
+    double normalDeg = 0.0;    // mean angle between the normals over sameSurface, degrees
+    Quality color;             // colour over all blend-region pixels, as the other quality columns
+};
+
+// 2 coarse voxels of the bench's monkeys (scale 1, 64^3): farther apart, two hits are on
+// different surfaces and averaging their depths would only measure which one each method saw.
+inline constexpr double kExactSurfaceZ = 2.0 / 64.0;
+
 struct RunResult {
     std::string backend;
     Variant variant = Variant::Animated;
@@ -91,6 +109,8 @@ struct RunResult {
     std::array<uint64_t, std::size_t(MemoryCategory::Count)> memBytes{};
     bool hasQuality = false;
     Quality outside, inside; // vs triangle-only outside blend regions, vs SDF-only 256^3 inside
+    bool hasExact = false;
+    ExactError exact;        // vs the exact-distance reference inside blend regions
 };
 
 struct DeviceLine {

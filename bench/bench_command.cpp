@@ -8,6 +8,7 @@
 #include "cli/options.h"
 #include "core/error.h"
 #include "core/platform.h"
+#include "frame/exact_blend.h"
 #include "gpu/context.h"
 #include "io/png_io.h"
 #include "render/renderer.h"
@@ -118,6 +119,45 @@ Quality compare(const AovImage& img, const AovImage& ref, const std::vector<uint
     q.psnrDb = mse > 0.0 ? 10.0 * std::log10(1.0 / mse) : std::numeric_limits<double>::infinity();
     q.differing = double(differing) / double(q.pixels);
     return q;
+}
+
+// Angle between two normals in degrees (0 for a zero vector, which a hit never has).
+double angleDeg(const glm::vec3& a, const glm::vec3& b) {
+    const double la = glm::length(a), lb = glm::length(b);
+    if (!(la > 0.0) || !(lb > 0.0)) return 0.0;
+    return glm::degrees(std::acos(std::clamp(double(glm::dot(a, b)) / (la * lb), -1.0, 1.0)));
+}
+
+ExactError compareExact(const AovImage& img, const AovImage& ref, const std::vector<uint8_t>& mask) {
+    ExactError e;
+    e.color = compare(img, ref, mask, 1);
+    uint64_t mismatch = 0, other = 0;
+    double sumZ = 0.0, sumAngle = 0.0;
+    for (size_t i = 0; i < mask.size(); ++i) {
+        if (!mask[i]) continue;
+        ++e.pixels;
+        const gpu::PixelAov &a = img.pixels[i], &b = ref.pixels[i];
+        const bool ha = std::isfinite(a.depth), hb = std::isfinite(b.depth);
+        if (ha != hb) ++mismatch;
+        if (!ha || !hb) continue;
+        const double dz = std::abs(double(a.depth) - double(b.depth));
+        if (dz > kExactSurfaceZ) {
+            ++other;
+            continue;
+        }
+        ++e.sameSurface;
+        sumZ += dz;
+        sumAngle += angleDeg(a.normal, b.normal);
+    }
+    if (e.pixels) {
+        e.hitMismatch = double(mismatch) / double(e.pixels);
+        e.otherSurface = double(other) / double(e.pixels);
+    }
+    if (e.sameSurface) {
+        e.zMae = sumZ / double(e.sameSurface);
+        e.normalDeg = sumAngle / double(e.sameSurface);
+    }
+    return e;
 }
 
 void writeMaskPng(const std::filesystem::path& file, const std::vector<uint8_t>& mask, uint32_t w, uint32_t h) {
@@ -279,6 +319,26 @@ private:
             r.hasQuality = true;
             r.outside = compare(it->second, tri, mask, 0);
             r.inside = compare(it->second, sdf, mask, 1);
+        }
+        if (o_.exactReference) addExact(scene, stem, tq, mask, images, rows);
+    }
+
+    // The exact-distance reference, traced on the CPU for the blend region's pixels only.
+    void addExact(const Scene& scene, const std::string& stem, float tq, const std::vector<uint8_t>& mask,
+                  const std::map<Method, AovImage>& images, std::vector<RunResult>& rows) {
+        throwIfInterrupted();
+        auto start = Clock::now();
+        ExactBlendStats stats;
+        const AovImage exact = renderExactBlend(scene, makeDesc(info(Method::SdfOnly), o_, tq), mask, &stats);
+        std::fprintf(stderr, "[bench] %s exact-distance reference: %llu blend-region pixels in %.1f s (%llu unconverged)\n",
+                     stem.c_str(), static_cast<unsigned long long>(stats.pixels), secondsSince(start),
+                     static_cast<unsigned long long>(stats.unconverged));
+        writePng(dir_ / "images" / (stem + "_exact_reference.png"), exact);
+        for (RunResult& r : rows) {
+            auto it = images.find(r.method);
+            if (r.missing || it == images.end()) continue;
+            r.hasExact = true;
+            r.exact = compareExact(it->second, exact, mask);
         }
     }
 

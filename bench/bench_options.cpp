@@ -36,6 +36,8 @@ const char* kBenchHelp =
     "  --model PATH         glTF of the monkey (default: the source tree's scenes/assets/suzanne.glb)\n"
     "  --out DIR            report folder, replaced atomically (default bench/results/latest)\n"
     "  --validation         enable the Vulkan validation layer; any message fails the run\n"
+    "  --no-exact-reference skip the exact-distance reference of the blend regions (CPU, seconds\n"
+    "                       per count at the default size)\n"
     "\n"
     "Cold start (instead of the sweep):\n"
     "  --cold-start         for each backend x pipeline, time a child `meldrt render` of the default\n"
@@ -179,6 +181,7 @@ BenchOptions parseBenchOptions(int argc, char** argv) {
             o.outGiven = true;
             if (o.out.empty()) throw UsageError("--out: empty path");
         } else if (a == "--validation") o.validation = true;
+        else if (a == "--no-exact-reference") o.exactReference = false;
         else if (a == "--cold-start") o.coldStart = true;
         else if (a == "--cold-start-binary") o.coldStartBinary = value();
         else if (a == "--cold-start-label") o.coldStartLabel = value();

@@ -105,7 +105,8 @@ const char* kCsvHeader =
     "mem_sdf_initial_kb,mem_sdf_recalculated_kb,mem_accel_structures_kb,mem_proximity_bvh_kb,"
     "mem_vertex_index_kb,mem_brick_data_kb,mem_images_kb,mem_other_kb,mem_thesis_categories_kb,mem_total_kb,"
     "outside_pixels,outside_mae,outside_psnr_db,outside_differing,inside_pixels,inside_mae,inside_psnr_db,"
-    "inside_differing,ratio_vs_sdf_only,thesis_avg_ms,thesis_fps,thesis_ratio_vs_sdf_only,thesis_mem_total_kb";
+    "inside_differing,ratio_vs_sdf_only,thesis_avg_ms,thesis_fps,thesis_ratio_vs_sdf_only,thesis_mem_total_kb,"
+    "exact_pixels,exact_hit_mismatch,exact_other_surface,exact_z_mae,exact_normal_deg,exact_mae,exact_psnr_db";
 
 void writeCsv(const BenchReport& rep, const std::filesystem::path& file) {
     Results res(rep);
@@ -140,6 +141,11 @@ void writeCsv(const BenchReport& rep, const std::filesystem::path& file) {
         const thesis::MemoryRow* tmem = tm ? thesis::findMemory(r.count, *tm) : nullptr;
         row << (tf ? fmt(tf->avgMs, 2) : "") << "," << (tf ? fmt(tf->fps, 2) : "") << ","
             << opt(thesisRatio(r.count, r.method), 4, "") << "," << (tmem ? fmt(thesis::total(*tmem), 3) : "");
+        const ExactError& e = r.exact;
+        const bool exact = !r.missing && r.hasExact;
+        row << "," << (r.missing ? kMissing : exact ? std::to_string(e.pixels) : "");
+        for (double v : {e.hitMismatch, e.otherSurface, e.zMae, e.normalDeg, e.color.mae, e.color.psnrDb})
+            row << "," << (r.missing ? kMissing : exact ? fmt(v, 6) : "");
         f << row.str() << "\n";
     }
     if (!f) throw Error("cannot write " + file.string());
@@ -200,6 +206,12 @@ void writeJson(const BenchReport& rep, const std::filesystem::path& file) {
                 return json{{"pixels", q.pixels}, {"mae", q.mae}, {"psnr_db", jnum(q.psnrDb)}, {"differing", q.differing}};
             };
             x["quality"] = {{"outside_vs_triangle", q(r.outside)}, {"inside_vs_sdf_only", q(r.inside)}};
+            if (r.hasExact)
+                x["quality"]["inside_vs_exact_distances"] = {
+                    {"pixels", r.exact.pixels},           {"same_surface", r.exact.sameSurface},
+                    {"hit_mismatch", r.exact.hitMismatch}, {"other_surface", r.exact.otherSurface},
+                    {"z_mae", r.exact.zMae},               {"normal_deg", r.exact.normalDeg},
+                    {"color", q(r.exact.color)}};
         }
         if (auto v = res.ratioVsSdf(r)) x["ratio_vs_sdf_only"] = *v;
         rows.push_back(x);
@@ -496,6 +508,38 @@ PlotSet writePlots(const BenchReport& rep, const std::filesystem::path& dir) {
 
 // ---- REPORT.md ----
 
+// Each method inside the blend region against the exact-distance reference; nothing when the
+// run skipped it (--no-exact-reference).
+void writeExactTable(std::ostream& md, const Results& res, const BenchOptions& o, const std::string& backend, Variant v) {
+    if (!o.exactReference) return;
+    md << "### Blend region against exact distances (" << backend << ", " << toString(v) << ")\n\n"
+       << "Reference: the blended field of exact mesh distances (closest points on each instance's triangle BVH, "
+          "signed by the generalized winding number; no grid), sphere traced on the CPU for the blend region's pixels "
+          "(frame/exact_blend.h; images/<backend>_<variant>_<count>_exact_reference.png). Hit mismatch: pixels where "
+          "exactly one of method and reference hits. Other surface: both hit, more than 2 coarse voxels (1/32) apart, "
+          "i.e. one sees a bridge or thin part the other does not. Z: mean |Z - Z_ref| (world units; a coarse 64^3 "
+          "voxel is 1/64 at the monkeys' scale 1) and normal: mean angle, over the remaining pixels, where both see "
+          "the same surface. Colour as above, over the whole blend region.\n\n"
+       << "| Instance Count | Method | Blend px | Hit mismatch | Other surface | Z MAE | Normal (deg) | Colour MAE | PSNR |\n"
+          "|---|---|---|---|---|---|---|---|---|\n";
+    for (uint32_t c : o.counts)
+        for (Method m : o.methods) {
+            const RunResult* r = res.find(backend, v, c, m);
+            if (!r) continue;
+            md << "| " << c << " | " << info(m).label << " | ";
+            if (r->missing || !r->hasExact) {
+                for (int k = 0; k < 7; ++k) md << (r->missing ? "missing" : "n/a") << " | ";
+                md << "\n";
+                continue;
+            }
+            const ExactError& e = r->exact;
+            md << e.pixels << " | " << fmt(e.hitMismatch * 100.0, 2) << " % | " << fmt(e.otherSurface * 100.0, 2)
+               << " % | " << fmt(e.zMae, 5) << " | "
+               << fmt(e.normalDeg, 2) << " | " << fmt(e.color.mae, 5) << " | " << fmt(e.color.psnrDb, 1) << " |\n";
+        }
+    md << "\n";
+}
+
 void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::filesystem::path& file) {
     Results res(rep);
     const BenchOptions& o = rep.options;
@@ -631,6 +675,7 @@ void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::file
                     md << "\n";
                 }
             md << "\n";
+            writeExactTable(md, res, o, d.backend, v);
         }
     }
     md << "## Plots\n\n";

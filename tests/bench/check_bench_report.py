@@ -45,7 +45,8 @@ def check_report(folder, counts, variants):
         header = f.readline().strip().split(",")
     for col in ["backend", "variant", "instances", "method", "status", "frame_ms_avg", "frame_ms_min", "frame_ms_max", "frame_ms_median",
                 "fps", "wall_ms_avg", "trace_gpu_ms", "brick_update_gpu_ms", "bricks_updated_avg",
-                "mem_sdf_initial_kb", "mem_brick_data_kb", "outside_mae", "inside_psnr_db", "thesis_avg_ms"]:
+                "mem_sdf_initial_kb", "mem_brick_data_kb", "outside_mae", "inside_psnr_db", "thesis_avg_ms",
+                "exact_pixels", "exact_hit_mismatch", "exact_other_surface", "exact_z_mae", "exact_normal_deg", "exact_mae", "exact_psnr_db"]:
         check(col in header, "CSV column %s missing" % col)
     keys = {(r["backend"], r["variant"], int(r["instances"]), r["method"]): r for r in rows}
     check(len(keys) == len(rows), "duplicate CSV rows")
@@ -66,6 +67,12 @@ def check_report(folder, counts, variants):
                         for col in ["frame_ms_avg", "fps", "mem_sdf_initial_kb", "outside_mae"]:
                             check(r[col] == "missing", "missing row %s %s has %s=%s" % (m, c, col, r[col]))
                     else:
+                        # The exact-distance reference covers the same blend region as the other
+                        # inside columns.
+                        check(r["exact_pixels"] == r["inside_pixels"], "exact_pixels differ from inside_pixels for " + m)
+                        if int(r["exact_pixels"]) > 0:
+                            check(0.0 <= float(r["exact_hit_mismatch"]) <= 1.0, "bad exact_hit_mismatch for " + m)
+                            check(0.0 <= float(r["exact_normal_deg"]) <= 180.0, "bad exact_normal_deg for " + m)
                         check(float(r["frame_ms_avg"]) > 0, "non-positive frame time for " + m)
                         check(float(r["frame_ms_min"]) <= float(r["frame_ms_avg"]) <= float(r["frame_ms_max"]),
                               "min <= avg <= max violated for " + m)
@@ -75,6 +82,7 @@ def check_report(folder, counts, variants):
     with open(os.path.join(folder, "REPORT.md")) as f:
         md = f.read()
     for s in ["## Targets", "## Frame Times", "### Per-pass breakdown", "## Memory Consumption", "## Quality",
+              "### Blend region against exact distances",
               "| Instance Count | Method | Avg. ms | Min ms | Max ms | FPS", "Device (backend ", "## Plots",
               "appendix 8.1"]:
         check(s in md, "REPORT.md lacks '%s'" % s)
