@@ -111,6 +111,9 @@ struct RunResult {
     Quality outside, inside; // vs triangle-only outside blend regions, vs SDF-only 256^3 inside
     bool hasExact = false;
     ExactError exact;        // vs the exact-distance reference inside blend regions
+    bool hasSpecks = false;  // composites and SDF passes only (the triangle pass is the baseline)
+    uint64_t specks = 0;     // dark specks neither the triangle nor the SDF-only frame has (io/image_checks.h)
+    uint64_t speckSurfacePixels = 0; // continuous-surface pixels the check judged
 };
 
 struct DeviceLine {

@@ -10,6 +10,7 @@
 #include "core/platform.h"
 #include "frame/exact_blend.h"
 #include "gpu/context.h"
+#include "io/image_checks.h"
 #include "io/png_io.h"
 #include "render/renderer.h"
 #include "scene/grid_scene.h"
@@ -319,6 +320,17 @@ private:
             r.hasQuality = true;
             r.outside = compare(it->second, tri, mask, 0);
             r.inside = compare(it->second, sdf, mask, 1);
+            if (r.method != Method::Triangle) {
+                // Specks that neither composed surface has (for SDF-only, the triangles alone).
+                std::vector<const AovImage*> baselines{&tri};
+                if (r.method != Method::SdfOnly) baselines.push_back(&sdf);
+                SpeckReport sp = findSpecks(it->second, baselines);
+                r.hasSpecks = true;
+                r.specks = sp.specks;
+                r.speckSurfacePixels = sp.surfacePixels;
+                if (sp.specks > 0)
+                    writeSpeckPng(dir_ / "images" / (stem + "_" + info(r.method).id + "_specks.png"), it->second, sp);
+            }
         }
         if (o_.exactReference) addExact(scene, stem, tq, mask, images, rows);
     }

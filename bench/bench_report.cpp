@@ -106,7 +106,8 @@ const char* kCsvHeader =
     "mem_vertex_index_kb,mem_brick_data_kb,mem_images_kb,mem_other_kb,mem_thesis_categories_kb,mem_total_kb,"
     "outside_pixels,outside_mae,outside_psnr_db,outside_differing,inside_pixels,inside_mae,inside_psnr_db,"
     "inside_differing,ratio_vs_sdf_only,thesis_avg_ms,thesis_fps,thesis_ratio_vs_sdf_only,thesis_mem_total_kb,"
-    "exact_pixels,exact_hit_mismatch,exact_other_surface,exact_z_mae,exact_normal_deg,exact_mae,exact_psnr_db";
+    "exact_pixels,exact_hit_mismatch,exact_other_surface,exact_z_mae,exact_normal_deg,exact_mae,exact_psnr_db,"
+    "specks,speck_surface_pixels";
 
 void writeCsv(const BenchReport& rep, const std::filesystem::path& file) {
     Results res(rep);
@@ -146,6 +147,9 @@ void writeCsv(const BenchReport& rep, const std::filesystem::path& file) {
         row << "," << (r.missing ? kMissing : exact ? std::to_string(e.pixels) : "");
         for (double v : {e.hitMismatch, e.otherSurface, e.zMae, e.normalDeg, e.color.mae, e.color.psnrDb})
             row << "," << (r.missing ? kMissing : exact ? fmt(v, 6) : "");
+        const bool sp = !r.missing && r.hasSpecks;
+        row << "," << (r.missing ? kMissing : sp ? std::to_string(r.specks) : "");
+        row << "," << (r.missing ? kMissing : sp ? std::to_string(r.speckSurfacePixels) : "");
         f << row.str() << "\n";
     }
     if (!f) throw Error("cannot write " + file.string());
@@ -212,6 +216,7 @@ void writeJson(const BenchReport& rep, const std::filesystem::path& file) {
                     {"hit_mismatch", r.exact.hitMismatch}, {"other_surface", r.exact.otherSurface},
                     {"z_mae", r.exact.zMae},               {"normal_deg", r.exact.normalDeg},
                     {"color", q(r.exact.color)}};
+            if (r.hasSpecks) x["quality"]["specks"] = {{"count", r.specks}, {"surface_pixels", r.speckSurfacePixels}};
         }
         if (auto v = res.ratioVsSdf(r)) x["ratio_vs_sdf_only"] = *v;
         rows.push_back(x);
@@ -655,9 +660,12 @@ void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::file
                   "SDF-only 256^3 image inside. Blend region = pixels where those two references disagree on hit/miss "
                   "or their depths differ by more than the composition's lower threshold (0.6 coarse voxels): where "
                   "blending moved the visible surface. Masks: masks/blend_<backend>_<variant>_<count>.png (white = "
-                  "blend region); images: images/. Differing = any channel off by more than 1/255. PSNR in dB, peak 1.\n\n";
+                  "blend region); images: images/. Differing = any channel off by more than 1/255. PSNR in dB, peak 1. "
+                  "Specks: isolated dark dots of 1-3 pixels on continuous surfaces (neighbours' Z within 1 %, normals "
+                  "within 20 degrees) that neither the triangle-only nor the SDF-only frame has (io/image_checks.h; "
+                  "images/<stem>_<method>_specks.png marks them), of the continuous-surface pixels judged.\n\n";
             md << "| Instance Count | Method | Outside px | MAE vs triangle | PSNR | Differing | Inside px | MAE vs SDF-only "
-                  "256^3 | PSNR | Differing |\n|---|---|---|---|---|---|---|---|---|---|\n";
+                  "256^3 | PSNR | Differing | Specks |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
             for (uint32_t c : o.counts)
                 for (Method m : o.methods) {
                     const RunResult* r = res.find(d.backend, v, c, m);
@@ -665,13 +673,15 @@ void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::file
                     md << "| " << c << " | " << info(m).label << " | ";
                     if (r->missing || !r->hasQuality) {
                         const char* s = r->missing ? "missing" : "n/a";
-                        for (int k = 0; k < 8; ++k) md << s << " | ";
+                        for (int k = 0; k < 9; ++k) md << s << " | ";
                         md << "\n";
                         continue;
                     }
                     for (const Quality* q : {&r->outside, &r->inside})
                         md << q->pixels << " | " << fmt(q->mae, 5) << " | " << fmt(q->psnrDb, 1) << " | "
                            << fmt(q->differing * 100.0, 2) << " % | ";
+                    if (r->hasSpecks) md << r->specks << " of " << r->speckSurfacePixels << " |";
+                    else md << "n/a (the baseline) |";
                     md << "\n";
                 }
             md << "\n";

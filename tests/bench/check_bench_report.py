@@ -46,7 +46,8 @@ def check_report(folder, counts, variants):
     for col in ["backend", "variant", "instances", "method", "status", "frame_ms_avg", "frame_ms_min", "frame_ms_max", "frame_ms_median",
                 "fps", "wall_ms_avg", "trace_gpu_ms", "brick_update_gpu_ms", "bricks_updated_avg",
                 "mem_sdf_initial_kb", "mem_brick_data_kb", "outside_mae", "inside_psnr_db", "thesis_avg_ms",
-                "exact_pixels", "exact_hit_mismatch", "exact_other_surface", "exact_z_mae", "exact_normal_deg", "exact_mae", "exact_psnr_db"]:
+                "exact_pixels", "exact_hit_mismatch", "exact_other_surface", "exact_z_mae", "exact_normal_deg", "exact_mae", "exact_psnr_db",
+                "specks", "speck_surface_pixels"]:
         check(col in header, "CSV column %s missing" % col)
     keys = {(r["backend"], r["variant"], int(r["instances"]), r["method"]): r for r in rows}
     check(len(keys) == len(rows), "duplicate CSV rows")
@@ -73,6 +74,12 @@ def check_report(folder, counts, variants):
                         if int(r["exact_pixels"]) > 0:
                             check(0.0 <= float(r["exact_hit_mismatch"]) <= 1.0, "bad exact_hit_mismatch for " + m)
                             check(0.0 <= float(r["exact_normal_deg"]) <= 180.0, "bad exact_normal_deg for " + m)
+                        # The speck check runs on every method but the triangle pass (its baseline).
+                        if m == "triangle":
+                            check(r["specks"] == "", "the triangle baseline has a speck count")
+                        else:
+                            check(r["specks"].isdigit() and int(r["specks"]) <= int(r["speck_surface_pixels"]),
+                                  "bad speck count for %s: %s of %s" % (m, r["specks"], r["speck_surface_pixels"]))
                         check(float(r["frame_ms_avg"]) > 0, "non-positive frame time for " + m)
                         check(float(r["frame_ms_min"]) <= float(r["frame_ms_avg"]) <= float(r["frame_ms_max"]),
                               "min <= avg <= max violated for " + m)

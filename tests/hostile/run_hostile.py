@@ -280,7 +280,9 @@ def interrupt_cases():
             problems.append("temporary files left: " + ", ".join(leftovers(d)))
         results.append((name, problems, rss, secs, 3000, 120))
 
-    signal_case("SIGINT while rendering", signal.SIGINT, False, "960x540", os.path.join(SRC, "scenes/default.json"),
+    # 1920x1080 sdf-only: seconds of rendering after the 2 s mark even with warm caches (960x540
+    # once finished at 2.0 s, before the signal).
+    signal_case("SIGINT while rendering", signal.SIGINT, False, "1920x1080", os.path.join(SRC, "scenes/default.json"),
                 ["--pipeline", "sdf-only"])
     signal_case("SIGTERM while the EXR is written", signal.SIGTERM, True, "3840x2160")
     signal_case("SIGHUP while the EXR is written", signal.SIGHUP, True, "3840x2160")
