@@ -7,6 +7,7 @@
 #include "frame/exact_blend.h"
 
 #include "core/error.h"
+#include "frame/sdf_scene.h"
 #include "sdf/mesh_distance.h"
 #include "shared/sdf_blend.h"
 #include "shared/shading.h"
@@ -87,7 +88,7 @@ public:
             c.rotation = glm::dmat3(worldFromObject) / c.scale;
             c.color = obj.color;
             if (obj.primitive == Primitive::None) c.mesh = meshDistance(obj.meshIndex, mesh);
-            else c.primitive = primitiveKind(obj.primitive);
+            else c.primitive = sdfPrimitiveKind(obj.primitive);
             const Aabb b = mesh.bounds();
             c.lo = glm::dvec3(kInf);
             c.hi = glm::dvec3(-kInf);
@@ -189,17 +190,6 @@ private:
         auto it = meshes_.find(meshIndex);
         if (it == meshes_.end()) it = meshes_.emplace(meshIndex, std::make_unique<MeshDistance>(mesh)).first;
         return it->second.get();
-    }
-
-    static uint32_t primitiveKind(Primitive p) {
-        switch (p) {
-        case Primitive::Sphere: return gpu::SDF_KIND_SPHERE;
-        case Primitive::Box: return gpu::SDF_KIND_BOX;
-        case Primitive::Capsule: return gpu::SDF_KIND_CAPSULE;
-        case Primitive::Torus: return gpu::SDF_KIND_TORUS;
-        case Primitive::None: break;
-        }
-        throw Error("exact blend: not a primitive");
     }
 
     // World distance and unit world normal of one contributor.

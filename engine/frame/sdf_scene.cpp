@@ -8,9 +8,7 @@
 
 namespace meldrt {
 
-namespace {
-
-uint32_t primitiveKind(Primitive p) {
+uint32_t sdfPrimitiveKind(Primitive p) {
     switch (p) {
     case Primitive::Sphere: return gpu::SDF_KIND_SPHERE;
     case Primitive::Box: return gpu::SDF_KIND_BOX;
@@ -20,8 +18,6 @@ uint32_t primitiveKind(Primitive p) {
     }
     return gpu::SDF_KIND_GRID;
 }
-
-} // namespace
 
 float sdfGridBand(uint32_t resolution) { return 0.1f + 3.0f / float(resolution); }
 
@@ -44,7 +40,7 @@ SdfSceneData buildSdfSceneData(const Scene& scene, const SdfGridNeeds& needs, co
     };
     for (const Object& obj : scene.objects) {
         gpu::GpuSdfObject o{};
-        o.kind = obj.type == ObjectType::Triangle ? gpu::SDF_KIND_NONE : primitiveKind(obj.primitive);
+        o.kind = obj.type == ObjectType::Triangle ? gpu::SDF_KIND_NONE : sdfPrimitiveKind(obj.primitive);
         if (o.kind == gpu::SDF_KIND_GRID) {
             if (needs.coarse) {
                 o.coarseResolution = obj.sdf.resolution;

@@ -28,6 +28,9 @@ struct SdfGridNeeds {
 // Narrow band (object units) of a mesh grid at this resolution: it must reach past the model
 // cube's 0.1 padding; beyond it OpenVDB's clamped value is still a safe (under-estimating)
 // sphere-tracing step. Part of the grid's cache key.
+// The shaders' SDF_KIND_* of a hybrid object's field: its primitive, or SDF_KIND_GRID for a mesh.
+uint32_t sdfPrimitiveKind(Primitive p);
+
 float sdfGridBand(uint32_t resolution);
 
 // Builds (or loads from the cache in cacheDir) the grids the pipelines need. Primitives get

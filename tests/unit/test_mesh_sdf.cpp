@@ -5,6 +5,8 @@
 #include "scene/builtin_meshes.h"
 #include "scene/gltf_import.h"
 #include "sdf/dense_grid.h"
+#include "../common/mesh_test_util.h"
+#include "sdf/mesh_distance.h"
 #include "sdf/mesh_sdf.h"
 #include "sdf/sdf_cache.h"
 
@@ -95,31 +97,11 @@ Mesh loadSuzanne() {
 
 // ---- brute-force geometry for the independent inside/outside decision ----
 
-// Closest point on triangle abc to p (Ericson, Real-Time Collision Detection, 5.1.5).
-glm::dvec3 closestOnTriangle(const glm::dvec3& p, const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c) {
-    const glm::dvec3 ab = b - a, ac = c - a, ap = p - a;
-    const double d1 = glm::dot(ab, ap), d2 = glm::dot(ac, ap);
-    if (d1 <= 0 && d2 <= 0) return a;
-    const glm::dvec3 bp = p - b;
-    const double d3 = glm::dot(ab, bp), d4 = glm::dot(ac, bp);
-    if (d3 >= 0 && d4 <= d3) return b;
-    const double vc = d1 * d4 - d3 * d2;
-    if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + ab * (d1 / (d1 - d3));
-    const glm::dvec3 cp = p - c;
-    const double d5 = glm::dot(ab, cp), d6 = glm::dot(ac, cp);
-    if (d6 >= 0 && d5 <= d6) return c;
-    const double vb = d5 * d2 - d1 * d6;
-    if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + ac * (d2 / (d2 - d6));
-    const double va = d3 * d6 - d5 * d4;
-    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
-    const double denom = 1.0 / (va + vb + vc);
-    return a + ab * (vb * denom) + ac * (vc * denom);
-}
 
 double unsignedDistance(const Mesh& m, const glm::dvec3& p) {
     double best = std::numeric_limits<double>::infinity();
     for (const glm::uvec3& t : m.triangles) {
-        const glm::dvec3 q = closestOnTriangle(p, m.positions[t.x], m.positions[t.y], m.positions[t.z]);
+        const glm::dvec3 q = closestPointOnTriangle(p, m.positions[t.x], m.positions[t.y], m.positions[t.z]);
         best = std::min(best, glm::length(p - q));
     }
     return best;
@@ -164,25 +146,6 @@ std::vector<glm::dvec3> randomDirections(std::mt19937& rng, int count) {
     return dirs;
 }
 
-// Edges (vertices welded by exact position) not used exactly once in each direction: 0 for a
-// closed, consistently oriented mesh.
-size_t openEdgeCount(const Mesh& m) {
-    std::map<std::tuple<float, float, float>, uint32_t> weld;
-    std::vector<uint32_t> id(m.positions.size());
-    for (size_t i = 0; i < m.positions.size(); ++i) {
-        const glm::vec3& p = m.positions[i];
-        id[i] = weld.emplace(std::make_tuple(p.x, p.y, p.z), uint32_t(weld.size())).first->second;
-    }
-    std::map<std::pair<uint32_t, uint32_t>, int> directed;
-    for (const glm::uvec3& t : m.triangles)
-        for (int k = 0; k < 3; ++k) ++directed[{id[t[k]], id[t[(k + 1) % 3]]}];
-    size_t open = 0;
-    for (const auto& [edge, count] : directed) {
-        auto back = directed.find({edge.second, edge.first});
-        if (count != 1 || back == directed.end() || back->second != 1) ++open;
-    }
-    return open;
-}
 
 // ---- cache helpers ----
 
@@ -392,7 +355,7 @@ TEST_CASE("band: far voxels hold the background with the right sign", "[sdf-grid
 
 TEST_CASE("Suzanne's SDF sign agrees with ray parity", "[sdf-grid]") {
     const Mesh suzanne = loadSuzanne();
-    const size_t open = openEdgeCount(suzanne);
+    const size_t open = test::openEdgeCount(suzanne);
     const float band = 0.1f;
     const DenseGrid grid = buildMeshSdf(suzanne, 64, band);
     const double h = grid.voxelSize();

@@ -2,6 +2,7 @@
 // assimp-testmodels, converted by tests/open_meshes/convert.sh) it agrees with the exact winding
 // number away from the surface, where OpenVDB's flood fill does not; on closed meshes the grid
 // is OpenVDB's, bit for bit.
+#include "../common/mesh_test_util.h"
 #include "scene/builtin_meshes.h"
 #include "scene/gltf_import.h"
 #include "sdf/mesh_sdf.h"
@@ -56,24 +57,6 @@ std::vector<fs::path> openMeshFiles() {
             dir / "jeep1.glb", dir / "wuson.glb"};
 }
 
-// Edges (after welding equal positions) without exactly one oppositely directed partner.
-size_t boundaryEdgeCount(const Mesh& m) {
-    std::map<std::tuple<float, float, float>, uint32_t> weld;
-    std::vector<uint32_t> id(m.positions.size());
-    for (size_t i = 0; i < m.positions.size(); ++i) {
-        const glm::vec3& p = m.positions[i];
-        id[i] = weld.emplace(std::make_tuple(p.x, p.y, p.z), uint32_t(weld.size())).first->second;
-    }
-    std::map<std::pair<uint32_t, uint32_t>, int> directed;
-    for (const glm::uvec3& t : m.triangles)
-        for (int k = 0; k < 3; ++k) ++directed[{id[t[k]], id[t[(k + 1) % 3]]}];
-    size_t open = 0;
-    for (const auto& [edge, count] : directed) {
-        auto back = directed.find({edge.second, edge.first});
-        if (count != 1 || back == directed.end() || back->second != 1) ++open;
-    }
-    return open;
-}
 
 struct SignCheck {
     size_t tested = 0, inside = 0, windingMismatches = 0, floodMismatches = 0;
@@ -122,7 +105,7 @@ TEST_CASE("open meshes: the grid's sign is the exact winding number's", "[sdf-si
         INFO(file.string());
         REQUIRE(fs::exists(file));
         const Mesh mesh = loadNormalised(file);
-        const size_t open = boundaryEdgeCount(mesh);
+        const size_t open = meldrt::test::openEdgeCount(mesh);
         const uint32_t n = kGridResolution;
         const float band = 0.1f + 3.0f / float(n); // the renderers' band (sdfGridBand)
         const auto t0 = std::chrono::steady_clock::now();
@@ -187,7 +170,7 @@ TEST_CASE("a box open at the top: the flood fill leaks in, the winding number do
 // facets grazing a voxel centre); there the winding sign is the exact winding number's.
 TEST_CASE("closed meshes: the winding sign changes only voxels OpenVDB got wrong", "[sdf-sign]") {
     const Mesh duck = loadNormalised(fs::path(MELDRT_OPEN_MESH_DIR) / "duck.glb");
-    REQUIRE(boundaryEdgeCount(duck) == 0);
+    REQUIRE(meldrt::test::openEdgeCount(duck) == 0);
     const Mesh box = makeBoxMesh(0.3f), sphere = makeSphereMesh(0.37f);
     for (const Mesh* mesh : {&box, &sphere, &duck})
         for (uint32_t n : kClosedResolutions) {
