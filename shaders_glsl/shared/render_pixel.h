@@ -24,8 +24,9 @@ MELDRT_NAMESPACE_BEGIN
 
 // The surface at a closest hit (see renderPixel); source: 0 triangle, 1 SDF, between: composed.
 // shadowT: where along the ray the shadow ray starts. A composite that mixes in its triangle lies
-// between the SDF surface and the mesh, under the blended surface, where a shadow ray would meet
-// the mesh just below it; it starts from the nearer of the two, the blended surface, instead.
+// between the SDF surface and the mesh, under the outer of the two, where a shadow ray would meet
+// that surface just above it; it starts from the nearer candidate along the ray instead (the
+// triangle's t follows from the mix: t = triT + alpha (tSdf - triT)).
 SHARED_INLINE SurfacePoint renderSurface(IN(FrameConstants) fc, IN(Ray) ray, INOUT(TriangleHit) hit,
                                          OUT(float) source, OUT(float) shadowT) {
     source = hit.triangleIndex == HIT_PROCEDURAL ? 1.0f : 0.0f;
@@ -37,7 +38,7 @@ SHARED_INLINE SurfacePoint renderSurface(IN(FrameConstants) fc, IN(Ray) ray, INO
         source = h.alpha;
         // All triangle: shade exactly as the triangle pass does (isolated instances match it).
         if (source == 0.0f) hit = hybridTriangleHit(h);
-        else shadowT = min(h.t, h.tSdf);
+        else if (hybridMixesTriangle(h)) shadowT = min((h.t - h.alpha * h.tSdf) / (1.0f - h.alpha), h.tSdf);
     }
     // One call site per surface kind (each is inlined code in a shader): the triangle surface
     // serves a triangle hit and the triangle part of a mixed hybrid result alike.
