@@ -14,6 +14,8 @@
 #   MELDRT_FUZZ_MALLOC_MB libFuzzer -malloc_limit_mb: one allocation above it is a finding
 #                         (default 1024; no legitimate allocation for these small inputs comes near)
 #   MELDRT_FUZZ_TIMEOUT   seconds one input may take (libFuzzer -timeout, default 10)
+#   MELDRT_FUZZ_SEED      libFuzzer -seed (default: random). CI fixes it, so a CI run explores the
+#                         same inputs each time (up to machine speed) and a finding reproduces
 #   MELDRT_FUZZ_PARALLEL  targets run at the same time, one core each (default 1)
 #   MELDRT_FUZZ_WORK      scratch folder (default build-fuzz/fuzz-run); it is wiped first unless
 #   MELDRT_FUZZ_KEEP=1    which keeps (and grows) each target's scratch corpus between runs
@@ -30,6 +32,11 @@ TARGETS=("$@")
 RSS_MB=${MELDRT_FUZZ_RSS_MB:-2048}
 MALLOC_MB=${MELDRT_FUZZ_MALLOC_MB:-1024}
 TIMEOUT=${MELDRT_FUZZ_TIMEOUT:-10}
+SEED_ARGS=()
+if [ -n "${MELDRT_FUZZ_SEED:-}" ]; then
+  case "$MELDRT_FUZZ_SEED" in *[!0-9]*) echo "fuzz.sh: MELDRT_FUZZ_SEED must be a non-negative integer" >&2; exit 2 ;; esac
+  SEED_ARGS=(-seed="$MELDRT_FUZZ_SEED")
+fi
 PARALLEL=${MELDRT_FUZZ_PARALLEL:-1}
 BUILD=${MELDRT_FUZZ_BUILD:-$ROOT/build-fuzz}
 WORK=${MELDRT_FUZZ_WORK:-$BUILD/fuzz-run}
@@ -74,7 +81,7 @@ run_target() {
   # The outer timeout only guards against a wedged process; libFuzzer stops itself.
   ( cd "$dir" && timeout -k 10 $((SECONDS_PER_TARGET + TIMEOUT + 120)) "$BUILD/fuzz/fuzz_$t" \
       -max_total_time="$SECONDS_PER_TARGET" -rss_limit_mb="$RSS_MB" -malloc_limit_mb="$MALLOC_MB" \
-      -timeout="$TIMEOUT" -max_len="$(max_len "$t")" -dict="$ROOT/tests/fuzz/dict/$t.dict" \
+      -timeout="$TIMEOUT" "${SEED_ARGS[@]}" -max_len="$(max_len "$t")" -dict="$ROOT/tests/fuzz/dict/$t.dict" \
       -artifact_prefix="$dir/artifacts/" -print_final_stats=1 corpus ) >"$dir/log" 2>&1 || rc=$?
   end=$(date +%s)
   local execs; execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$dir/log" | tail -1)

@@ -14,6 +14,6 @@ cmake --build --preset asan
 ctest --preset asan
 
 # Fuzzing (docs/fuzzing.md): each libFuzzer target for a short fixed time, two at a time, from
-# the committed seeds; any crash, leak, hang or huge allocation fails the suite. Ends with the
+# the committed seeds, with a fixed libFuzzer seed; any crash, leak, hang or huge allocation fails the suite. Ends with the
 # line "fuzz: N passed, M failed".
-MELDRT_FUZZ_SECONDS=${MELDRT_FUZZ_SECONDS:-20} MELDRT_FUZZ_PARALLEL=${MELDRT_FUZZ_PARALLEL:-2} bash scripts/fuzz.sh
+MELDRT_FUZZ_SEED=${MELDRT_FUZZ_SEED:-1} MELDRT_FUZZ_SECONDS=${MELDRT_FUZZ_SECONDS:-20} MELDRT_FUZZ_PARALLEL=${MELDRT_FUZZ_PARALLEL:-2} bash scripts/fuzz.sh

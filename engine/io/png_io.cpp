@@ -7,7 +7,9 @@
 
 #include <png.h>
 
+#include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <stdexcept>
 #include <string>
 #include <system_error>
@@ -60,7 +62,41 @@ void writePngRgb8(const fs::path& file, uint32_t width, uint32_t height, const s
     });
 }
 
+namespace {
+
+// libpng allocates each ancillary chunk's claimed length before reading it (Debian builds it
+// without a chunk-size limit), so an 80-byte file whose tEXt claims 1.7 GB costs 1.7 GB. Walk the
+// chunk table first: every chunk must fit in what is left of the file.
+void checkPngChunks(const fs::path& file) {
+    std::ifstream in(file, std::ios::binary);
+    if (!in) throw InputError(file.string(), "", "cannot open the file");
+    std::error_code ec;
+    const uint64_t size = uint64_t(fs::file_size(file, ec));
+    if (ec) return; // not a regular file: libpng says why
+    unsigned char head[8];
+    if (!in.read(reinterpret_cast<char*>(head), 8)) return; // too short: libpng says why
+    uint64_t pos = 8;
+    while (pos + 8 <= size) {
+        if (!in.read(reinterpret_cast<char*>(head), 8)) return;
+        const uint32_t length = uint32_t(head[0]) << 24 | uint32_t(head[1]) << 16 | uint32_t(head[2]) << 8 | head[3];
+        const std::string type(reinterpret_cast<const char*>(head + 4), 4);
+        const std::string printable = std::all_of(type.begin(), type.end(), [](char c) {
+            return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z');
+        }) ? type : std::string("?");
+        // length, type, data, CRC
+        if (uint64_t(length) + 12 > size - pos)
+            throw InputError(file.string(), "", "chunk '" + printable + "' at byte " + std::to_string(pos) + " claims " +
+                                                    std::to_string(length) + " bytes, more than the file holds (truncated?)");
+        if (type == "IEND") return;
+        pos += uint64_t(length) + 12;
+        in.seekg(std::streamoff(pos));
+    }
+}
+
+} // namespace
+
 std::vector<uint8_t> readPngRgb8(const fs::path& file, uint32_t& width, uint32_t& height) {
+    checkPngChunks(file);
     png_image image{};
     image.version = PNG_IMAGE_VERSION;
     if (!png_image_begin_read_from_file(&image, file.c_str())) {
