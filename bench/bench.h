@@ -13,7 +13,7 @@
 
 namespace meldrt::bench {
 
-enum class Method { Triangle, SdfOnly, HybridA, HybridBFull, HybridBIncremental };
+enum class Method { Triangle, SdfOnly, HybridA, HybridBFull, HybridBIncremental, HybridAThesis };
 enum class Variant { Animated, Static };
 
 struct MethodInfo {
@@ -22,6 +22,7 @@ struct MethodInfo {
     const char* label; // tables and plots
     PipelineKind pipeline;
     BrickUpdate brickUpdate;
+    HybridScheme scheme;
 };
 
 const std::vector<MethodInfo>& allMethods();
@@ -33,7 +34,7 @@ struct BenchOptions {
     // Defaults sized for a full sweep in a few minutes on a 2-core machine with lavapipe.
     uint32_t frames = 16;
     uint32_t warmup = 2;
-    uint32_t width = 192, height = 108;
+    uint32_t width = 960, height = 540;
     std::vector<Method> methods; // all when parsed without --methods
     std::vector<Variant> variants{Variant::Animated, Variant::Static};
     std::string backend = "auto"; // auto | rt | compute | all

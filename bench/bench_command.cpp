@@ -53,11 +53,13 @@ Summary summarise(const std::vector<double>& v) {
 }
 
 // The frame time the report ranks methods by: what the thesis's Nsight figures cover (ray
-// tracing and intersection, Hybrid-B's brick update) plus the host BVH builds every frame
-// needs. Without timestamps only the wall clock is left.
+// tracing and intersection, Hybrid-B's brick update) plus the host work every frame needs: the
+// BVH builds, and in the selective scheme the blend regions and their BLAS. Without timestamps
+// only the wall clock is left.
 double frameTimeMs(const FrameStats& s) {
     if (!s.gpuTimestamps) return s.frameCpuMs;
-    return s.tlasBuildGpuMs + s.brickUpdateGpuMs + s.traceGpuMs + s.instanceBvhCpuMs + s.proximityCpuMs;
+    return s.tlasBuildGpuMs + s.brickUpdateGpuMs + s.traceGpuMs + s.instanceBvhCpuMs + s.proximityCpuMs +
+           s.regions.cpuMs + s.regionBlasMs;
 }
 
 // Animated frames advance by a fixed step; warm-up frames run just before t = 0 so the
@@ -78,6 +80,7 @@ FrameDesc makeDesc(const MethodInfo& m, const BenchOptions& o, float t) {
     d.pipeline = m.pipeline;
     d.fineGrids = true; // only read by SdfOnly: the 256^3 baseline
     d.brickUpdate = m.brickUpdate;
+    d.scheme = m.scheme;
     return d;
 }
 

@@ -26,8 +26,9 @@ const char* kBenchHelp =
     "  --frames N           measured frames per method and count (default 16)\n"
     "  --warmup N           unmeasured frames first; lavapipe compiles shaders at the first\n"
     "                       dispatch (default 2, at least 1)\n"
-    "  --size WxH           image size (default 192x108)\n"
-    "  --methods LIST       comma-separated: triangle, sdf-only, hybrid-a, hybrid-b-full,\n"
+    "  --size WxH           image size (default 960x540)\n"
+    "  --methods LIST       comma-separated: triangle, sdf-only, hybrid-a (selective scheme),\n"
+    "                       hybrid-a-thesis (the thesis's scheme), hybrid-b-full,\n"
     "                       hybrid-b-incremental (default all; unimplemented ones are reported\n"
     "                       as missing)\n"
     "  --backend B          auto | rt | compute | all (all: both, one Vulkan context each)\n"
@@ -54,12 +55,18 @@ const char* kBenchHelp =
 
 const std::vector<MethodInfo>& allMethods() {
     static const std::vector<MethodInfo> m = {
-        {Method::Triangle, "triangle", "Triangle-only", PipelineKind::Triangle, BrickUpdate::Incremental},
-        {Method::SdfOnly, "sdf-only", "SDF-only 256^3", PipelineKind::SdfOnly, BrickUpdate::Incremental},
-        {Method::HybridA, "hybrid-a", "Hybrid-A", PipelineKind::HybridA, BrickUpdate::Incremental},
-        {Method::HybridBFull, "hybrid-b-full", "Hybrid-B full", PipelineKind::HybridB, BrickUpdate::Full},
+        {Method::Triangle, "triangle", "Triangle-only", PipelineKind::Triangle, BrickUpdate::Incremental,
+         HybridScheme::Selective},
+        {Method::SdfOnly, "sdf-only", "SDF-only 256^3", PipelineKind::SdfOnly, BrickUpdate::Incremental,
+         HybridScheme::Selective},
+        {Method::HybridA, "hybrid-a", "Hybrid-A", PipelineKind::HybridA, BrickUpdate::Incremental,
+         HybridScheme::Selective},
+        {Method::HybridAThesis, "hybrid-a-thesis", "Hybrid-A thesis scheme", PipelineKind::HybridA,
+         BrickUpdate::Incremental, HybridScheme::Thesis},
+        {Method::HybridBFull, "hybrid-b-full", "Hybrid-B full", PipelineKind::HybridB, BrickUpdate::Full,
+         HybridScheme::Thesis},
         {Method::HybridBIncremental, "hybrid-b-incremental", "Hybrid-B incremental", PipelineKind::HybridB,
-         BrickUpdate::Incremental},
+         BrickUpdate::Incremental, HybridScheme::Thesis},
     };
     return m;
 }

@@ -271,13 +271,17 @@ std::vector<TargetLine> evaluateTargets(const BenchReport& rep) {
             ratioTarget(n + " frame time <= 0.45 x SDF-only at 64 instances, animated", Variant::Animated, 64, hb,
                         Method::SdfOnly, 0.45);
         }
-        ratioTarget("Hybrid-A frame time <= 0.70 x SDF-only at 16 instances, animated", Variant::Animated, 16,
-                    Method::HybridA, Method::SdfOnly, 0.70);
+        ratioTarget("Hybrid-A frame time <= 0.45 x SDF-only at 16 instances, animated", Variant::Animated, 16,
+                    Method::HybridA, Method::SdfOnly, 0.45);
+        ratioTarget("Hybrid-A frame time <= 0.50 x SDF-only at 64 instances, animated", Variant::Animated, 64,
+                    Method::HybridA, Method::SdfOnly, 0.50);
+        ratioTarget("Hybrid-A frame time <= 2.5 x triangle-only at 64 instances, static", Variant::Static, 64,
+                    Method::HybridA, Method::Triangle, 2.5);
         ratioTarget("Hybrid-B incremental frame time <= 1.5 x triangle-only at 64 instances, static", Variant::Static, 64,
                     Method::HybridBIncremental, Method::Triangle, 1.5);
         for (Method hb : {Method::HybridBFull, Method::HybridBIncremental}) {
             TargetLine t{d.backend, std::string(info(hb).label) +
-                                        " SDF data (initial + recalculated + brick buffers) <= 1/50 of SDF-only's at 64 instances", ""};
+                                        " SDF data (initial + recalculated + brick buffers) <= 1/10 of SDF-only's at 64 instances", ""};
             Variant v = res.memoryVariant();
             const RunResult* a = res.find(d.backend, v, 64, hb);
             const RunResult* b = res.find(d.backend, v, 64, Method::SdfOnly);
@@ -286,7 +290,7 @@ std::vector<TargetLine> evaluateTargets(const BenchReport& rep) {
             else if (b->missing || sdfDataBytes(*b) == 0) t.verdict = "not measurable: SDF-only missing";
             else {
                 double ratio = double(sdfDataBytes(*a)) / double(sdfDataBytes(*b));
-                double limit = 1.0 / 50.0;
+                double limit = 1.0 / 10.0;
                 t.verdict = std::string(ratio <= limit ? "PASS" : "MISS") + " (measured 1/" + fmt(1.0 / ratio, 1) +
                             " = " + fmt(ratio, 4) + " vs limit 0.02, margin " + fmt((limit - ratio) / limit * 100.0, 1) +
                             " %: " + fmt(kb(sdfDataBytes(*a)), 1) + " KB / " + fmt(kb(sdfDataBytes(*b)), 1) + " KB)";

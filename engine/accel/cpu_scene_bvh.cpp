@@ -122,11 +122,12 @@ CpuTraceScene CpuTraceScene::fromBuffers(GeometryBuffers geometry, std::vector<g
 }
 
 CpuTraceScene CpuTraceScene::fromBuffers(GeometryBuffers geometry, std::vector<gpu::GpuInstance> instances,
-                                         InstanceBvh instanceBvh) {
+                                         InstanceBvh instanceBvh, std::vector<gpu::GpuBlendRegion> regions) {
     CpuTraceScene scene;
     scene.geometry_ = std::move(geometry);
     scene.instances_ = std::move(instances);
     scene.instanceBvh_ = std::move(instanceBvh);
+    scene.regions_ = std::move(regions);
     return scene;
 }
 
@@ -168,6 +169,12 @@ GpuInstance fetchInstance(uint i) {
     const auto& instances = tlScene->instances();
     assert(i < instances.size());
     return instances[i];
+}
+
+GpuBlendRegion fetchBlendRegion(uint i) {
+    const auto& regions = tlScene->regions();
+    assert(i < regions.size());
+    return regions[i];
 }
 
 GpuMesh fetchMesh(uint i) {

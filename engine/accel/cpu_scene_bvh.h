@@ -46,8 +46,9 @@ public:
     // mesh lists stay unambiguous).
     static CpuTraceScene fromBuffers(GeometryBuffers geometry, std::vector<gpu::GpuInstance> instances);
     // With a given instance BVH (entries whose boxes are not their mesh bounds, e.g. SDF volumes).
+    // regions: the blend regions that instance-BVH slots with ENTRY_REGION_BIT name.
     static CpuTraceScene fromBuffers(GeometryBuffers geometry, std::vector<gpu::GpuInstance> instances,
-                                     InstanceBvh instanceBvh);
+                                     InstanceBvh instanceBvh, std::vector<gpu::GpuBlendRegion> regions = {});
 
     bool traceClosest(const gpu::Ray& ray, float tMin, float tMax, uint32_t cullMask, gpu::TriangleHit& hit) const;
     bool traceAny(const gpu::Ray& ray, float tMin, float tMax, uint32_t cullMask) const;
@@ -55,6 +56,7 @@ public:
     const GeometryBuffers& geometry() const { return geometry_; }
     const std::vector<gpu::GpuInstance>& instances() const { return instances_; }
     const InstanceBvh& instanceBvh() const { return instanceBvh_; }
+    const std::vector<gpu::GpuBlendRegion>& regions() const { return regions_; }
 
     // Makes this scene the one the shared fetch functions read for the scope's lifetime, so
     // shared shading code (which fetches instances, triangles and normals) can run on the CPU.
@@ -81,6 +83,7 @@ private:
     GeometryBuffers geometry_;
     std::vector<gpu::GpuInstance> instances_;
     InstanceBvh instanceBvh_;
+    std::vector<gpu::GpuBlendRegion> regions_;
 };
 
 } // namespace meldrt

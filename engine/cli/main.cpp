@@ -107,10 +107,12 @@ AovImage sourceMask(const AovImage& image) {
 void printStats(const std::string& name, const FrameStats& s) {
     std::fprintf(stderr,
                  "meldrt: %s: frame %.2f ms wall; GPU tlas %.2f, bricks %.2f, trace %.2f ms%s; CPU instance BVH %.3f, "
-                 "proximity BVH %.3f ms; bricks updated %u of %u\n",
+                 "proximity BVH %.3f ms; bricks updated %u of %u; blend regions %u of %u entries blending "
+                 "(%llu cells tested, %.3f ms CPU)\n",
                  name.c_str(), s.frameCpuMs, s.tlasBuildGpuMs, s.brickUpdateGpuMs, s.traceGpuMs,
                  s.gpuTimestamps ? "" : " (no timestamps)", s.instanceBvhCpuMs, s.proximityCpuMs, s.bricksUpdated,
-                 s.bricksTotal);
+                 s.bricksTotal, s.regions.regions, s.regions.entriesBlending,
+                 (unsigned long long)s.regions.cellsTested, s.regions.cpuMs);
 }
 
 std::filesystem::path withSuffix(const std::filesystem::path& file, const std::string& suffix, const std::string& ext) {
@@ -125,6 +127,7 @@ int runRender(const RenderOptions& opt) {
     desc.height = opt.height.value_or(scene.render.height);
     desc.timeS = opt.timeS;
     desc.brickUpdate = opt.brickUpdate;
+    desc.scheme = opt.scheme;
     // Fail before touching the GPU for what is not built yet.
     if (!isImplemented(desc.pipeline))
         throw NotImplementedError(std::string("pipeline '") + toString(desc.pipeline) + "'");

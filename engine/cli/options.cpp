@@ -28,6 +28,8 @@ const char* kRenderHelp =
     "  --size WxH             override render.width/height\n"
     "  --time SECONDS         evaluate animations at this time (default 0)\n"
     "  --brick-update M       hybrid-b: incremental (default) | full (every brick every frame)\n"
+    "  --scheme S             hybrid-a: selective (default: SDF work only in blend regions) |\n"
+    "                         thesis (sphere-trace every hybrid instance's padded box)\n"
     "  --stats                print per-pass timings and bricks updated for each image\n"
     "  --validation           enable the Vulkan validation layer; any message fails the run\n"
     "                         (also enabled by MELDRT_VALIDATION=1)\n";
@@ -99,6 +101,11 @@ Command parseRender(Args& args) {
             if (v == "incremental") r.brickUpdate = BrickUpdate::Incremental;
             else if (v == "full") r.brickUpdate = BrickUpdate::Full;
             else throw UsageError("--brick-update: expected incremental or full, got '" + v + "'");
+        } else if (a == "--scheme") {
+            std::string v = args.value(a);
+            if (v == "selective") r.scheme = HybridScheme::Selective;
+            else if (v == "thesis") r.scheme = HybridScheme::Thesis;
+            else throw UsageError("--scheme: expected selective or thesis, got '" + v + "'");
         } else if (a == "--size") {
             std::string v = args.value(a);
             size_t x = v.find('x');

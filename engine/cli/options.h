@@ -34,6 +34,7 @@ struct RenderOptions {
     bool validation = false;
     bool stats = false;
     BrickUpdate brickUpdate = BrickUpdate::Incremental;
+    HybridScheme scheme = HybridScheme::Selective;
 };
 
 struct Command {

@@ -2,11 +2,13 @@
 
 #include "accel/cpu_scene_bvh.h"
 #include "core/error.h"
+#include "frame/blend_regions.h"
 #include "frame/brick_schedule.h"
 #include "frame/sdf_scene.h"
 #include "sdf/cpu_sdf_data.h"
 #include "sdf/sdf_cache.h"
 
+#include <memory>
 #include <thread>
 
 namespace meldrt::gpu {
@@ -59,11 +61,11 @@ namespace meldrt::gpu {
 
 // The C++ definition every traversal needs (declared in bvh_traversal.h). Outside a reference
 // render there are no SDF entries to reach, so no frame is bound there.
-bool intersectProceduralEntry(uint entry, const Ray& worldRay, float tMin, float tMax, float& tHit) {
+bool intersectProceduralEntry(uint entry, uint region, const Ray& worldRay, float tMin, float tMax, float& tHit) {
     if (!tlFrame) throw meldrt::Error("intersectProceduralEntry: no frame bound (SDF entries need frame constants)");
     if (tlFrame->pipeline == PIPELINE_SDF) return intersectSdfEntry(*tlFrame, entry, worldRay, tMin, tMax, tHit);
     HybridHit h;
-    bool found = tlFrame->pipeline == PIPELINE_HYBRID_A ? intersectHybridEntry(*tlFrame, entry, worldRay, tMin, tMax, tlShadowRay, tHit, h)
+    bool found = tlFrame->pipeline == PIPELINE_HYBRID_A ? intersectHybridEntry(*tlFrame, entry, region, worldRay, tMin, tMax, tlShadowRay, tHit, h)
                                                         : intersectBrickEntry(*tlFrame, entry, worldRay, tMin, tMax, tlShadowRay, tHit, h);
     if (found) *tlHybridHit = h;
     return found;
@@ -79,7 +81,9 @@ AovImage renderReference(const Scene& scene, const FrameDesc& desc) {
     bool bricks = desc.pipeline == PipelineKind::HybridB;
     BrickSetData brickSet;
     if (bricks) brickSet = buildBrickSet(scene, fields.objects, fields.gridValues);
-    FrameData frame = prepareFrame(scene, geometry, desc, bricks ? &brickSet.objectBounds : nullptr);
+    std::unique_ptr<BlendRegionFinder> finder;
+    if (usesBlendRegions(desc)) finder = std::make_unique<BlendRegionFinder>(fields.objects, fields.gridValues);
+    FrameData frame = prepareFrame(scene, geometry, desc, bricks ? &brickSet.objectBounds : nullptr, finder.get());
     BrickPlan plan;
     CpuBrickData brickData;
     brickData.set = &brickSet;
@@ -87,7 +91,7 @@ AovImage renderReference(const Scene& scene, const FrameDesc& desc) {
         BrickScheduler scheduler(brickSet);
         plan = scheduler.plan(scene, frame, desc.brickUpdate); // writes the entries' slot offsets
     }
-    CpuTraceScene trace = CpuTraceScene::fromBuffers(std::move(geometry), frame.entries, frame.entryBvh);
+    CpuTraceScene trace = CpuTraceScene::fromBuffers(std::move(geometry), frame.entries, frame.entryBvh, frame.regions);
     CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
     if (bricks) {
         CpuTraceScene::Bind bindTrace(trace);

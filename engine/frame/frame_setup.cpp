@@ -1,6 +1,7 @@
 #include "frame/frame_setup.h"
 
 #include "core/error.h"
+#include "frame/blend_regions.h"
 #include "sdf/brick_set.h"
 #include "sdf/cpu_sdf_data.h"
 #include "shared/composition.h"
@@ -56,6 +57,12 @@ const char* toString(PassKind pass) {
 
 const char* toString(BrickUpdate mode) { return mode == BrickUpdate::Full ? "full" : "incremental"; }
 
+const char* toString(HybridScheme scheme) { return scheme == HybridScheme::Thesis ? "thesis" : "selective"; }
+
+bool usesBlendRegions(const FrameDesc& desc) {
+    return desc.pipeline == PipelineKind::HybridA && desc.scheme == HybridScheme::Selective;
+}
+
 bool isImplemented(PipelineKind) { return true; }
 
 bool needsFineGrids(const FrameDesc& desc) { return desc.pipeline == PipelineKind::SdfOnly && desc.fineGrids; }
@@ -102,7 +109,7 @@ gpu::FrameConstants makeFrameConstants(const Scene& scene, const FrameDesc& desc
     // shadows and isolated instances shadow exactly as in the triangle pass.
     fc.cullMask = mask;
     fc.shadowMask = mask;
-    fc.useFineGrid = needsFineGrids(desc) ? 1u : 0u;
+    fc.flags = needsFineGrids(desc) ? gpu::FRAME_FLAG_FINE_GRID : 0u;
     fc.pipeline = pipelineCode(desc.pipeline);
     if (desc.pipeline == PipelineKind::HybridB && desc.brickSdfOnly) fc.pipeline = gpu::PIPELINE_HYBRID_B_SDF;
     fc.compositionLower = compositionLower(scene);
@@ -115,7 +122,7 @@ Aabb proceduralObjectBox(const Scene& scene, uint32_t objectIndex) {
 }
 
 FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, const FrameDesc& desc,
-                       const std::vector<Aabb>* proceduralBoxes) {
+                       const std::vector<Aabb>* proceduralBoxes, const BlendRegionFinder* regions) {
     bool bricks = desc.pipeline == PipelineKind::HybridB;
     if (bricks && (!proceduralBoxes || proceduralBoxes->size() != scene.objects.size()))
         throw Error("prepareFrame: Hybrid-B needs the brick bounds of every object");
@@ -158,12 +165,40 @@ FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, cons
         }
     }
     auto t0 = std::chrono::steady_clock::now();
-    frame.entryBvh = buildInstanceBvh(entryBoxes);
-    auto t1 = std::chrono::steady_clock::now();
     frame.proximity = buildProximityBvh(paddedBoxes, proceduralIds);
+    auto t1 = std::chrono::steady_clock::now();
+    frame.proximityMs = std::chrono::duration<double, std::milli>(t1 - t0).count();
+    std::vector<uint32_t> slots; // instance-BVH primitive -> entry, or region | ENTRY_REGION_BIT
+    if (usesBlendRegions(desc)) {
+        if (!regions) throw Error("prepareFrame: the selective scheme needs the blend-region finder");
+        frame.regions = regions->find(frame, frame.constants.compositionLower, BlendRegionFinder::kDefaultDepth,
+                                      &frame.regionStats);
+        std::vector<Aabb> boxes;
+        for (uint32_t e = 0; e < frame.entries.size(); ++e) {
+            if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL) continue; // fields only: not traced
+            boxes.push_back(entryBoxes[e]);
+            slots.push_back(e);
+        }
+        for (uint32_t r = 0; r < frame.regions.size(); ++r) {
+            Aabb b;
+            b.lo = frame.regions[r].lo;
+            b.hi = frame.regions[r].hi;
+            boxes.push_back(b);
+            slots.push_back(r | gpu::ENTRY_REGION_BIT);
+        }
+        entryBoxes = std::move(boxes);
+        // Primary and shadow rays see hybrid instances as triangles, plus the regions.
+        uint32_t mask = gpu::MASK_TRIANGLE_OBJECT | gpu::MASK_HYBRID_TRIANGLES | gpu::MASK_BLEND_REGION;
+        frame.constants.cullMask = mask;
+        frame.constants.shadowMask = mask;
+        frame.constants.flags |= gpu::FRAME_FLAG_BLEND_REGIONS;
+    }
     auto t2 = std::chrono::steady_clock::now();
-    frame.instanceBvhMs = std::chrono::duration<double, std::milli>(t1 - t0).count();
-    frame.proximityMs = std::chrono::duration<double, std::milli>(t2 - t1).count();
+    frame.entryBvh = buildInstanceBvh(entryBoxes);
+    if (!slots.empty())
+        for (uint32_t& index : frame.entryBvh.indices) index = slots.at(index);
+    auto t3 = std::chrono::steady_clock::now();
+    frame.instanceBvhMs = std::chrono::duration<double, std::milli>(t3 - t2).count();
     return frame;
 }
 

@@ -21,6 +21,24 @@ enum class BrickUpdate { Incremental, Full };
 
 const char* toString(BrickUpdate mode);
 
+// Where the hybrids do SDF work. Selective (default): only inside blend regions
+// (blend_regions.h); elsewhere a hybrid instance is its triangles, seen as ordinary triangles.
+// Thesis: the thesis's scheme, for comparison: Hybrid-A sphere-traces every hybrid instance's
+// whole padded box.
+enum class HybridScheme { Selective, Thesis };
+
+const char* toString(HybridScheme scheme);
+
+struct BlendRegionStats {
+    uint32_t entriesBlending = 0; // procedural entries with a neighbour in their contributor list
+    uint32_t regions = 0;
+    uint64_t cellsTested = 0;
+    uint64_t cellsKept = 0;       // finest octree cells in regions
+    double cpuMs = 0.0;
+};
+
+class BlendRegionFinder;
+
 const char* toString(PassKind pass);
 
 // Whether the pipeline exists yet; the CLI and the Renderer refuse the others.
@@ -33,6 +51,7 @@ struct FrameDesc {
     PipelineKind pipeline = PipelineKind::Triangle;
     bool fineGrids = true; // SdfOnly: the 256^3 baseline grids; false: the coarse grids (a hybrid's sdf pass)
     BrickUpdate brickUpdate = BrickUpdate::Incremental; // HybridB only
+    HybridScheme scheme = HybridScheme::Selective;      // HybridA only (Hybrid-B: its thesis scheme for now)
     bool brickSdfOnly = false; // HybridB: the brick-set SDF alone (its sdf pass), no triangles or composition
     std::optional<Camera> camera; // overrides the scene's camera (the demo's interactive camera)
 };
@@ -56,6 +75,11 @@ struct FrameData {
     InstanceBvh entryBvh;
     std::vector<gpu::GpuBox> entryBounds; // padded world bounds of procedural entries (empty otherwise)
     ProximityBvh proximity;               // over the procedural entries' padded bounds
+    // Selective scheme: the blend regions. The instance BVH then holds the non-procedural
+    // entries and the regions (slots with ENTRY_REGION_BIT), and the TLAS one world-space BLAS
+    // of the region boxes; procedural entries only carry fields and contributors.
+    std::vector<gpu::GpuBlendRegion> regions;
+    BlendRegionStats regionStats;
     double instanceBvhMs = 0.0;           // host time of the two builds, for the benchmark
     double proximityMs = 0.0;
 };
@@ -63,9 +87,12 @@ struct FrameData {
 gpu::FrameConstants makeFrameConstants(const Scene& scene, const FrameDesc& desc);
 
 // proceduralBoxes: Hybrid-B only, per object the object-space box of its bricks (the entry's
-// bounds in the instance BVH must hold every brick).
+// bounds in the instance BVH must hold every brick). regions: the finder over the scene's coarse
+// fields, needed by frames that use blend regions (usesBlendRegions).
 FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, const FrameDesc& desc,
-                       const std::vector<Aabb>* proceduralBoxes = nullptr);
+                       const std::vector<Aabb>* proceduralBoxes = nullptr, const BlendRegionFinder* regions = nullptr);
+
+bool usesBlendRegions(const FrameDesc& desc);
 
 // The object-space box a procedural entry's BLAS must cover: the model cube padded by the
 // largest blend padding (radius / scale) over the object's instances.

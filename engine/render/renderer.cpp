@@ -1,5 +1,6 @@
 #include "render/renderer.h"
 
+#include "frame/blend_regions.h"
 #include "frame/brick_schedule.h"
 #include "frame/sdf_scene.h"
 #include "render/accel_structure.h"
@@ -40,6 +41,11 @@ struct Renderer::Impl {
     std::vector<AccelerationStructure> proceduralBlases; // per object; empty for triangle objects
     SdfGridNeeds gridsBuilt;
     Buffer gridValues, sdfObjects;
+    std::unique_ptr<BlendRegionFinder> regionFinder; // over the coarse grids, once they exist
+
+    // Selective scheme: the frame's blend regions and (rt) the world-space BLAS of their boxes.
+    Buffer blendRegions;
+    AccelerationStructure regionBlas;
 
     // Hybrid-B: brick set (built on first use), its scheduler and per-frame buffers.
     std::unique_ptr<BrickSetData> brickSet;
@@ -95,6 +101,7 @@ struct Renderer::Impl {
         brickTexels = makeStorageBuffer(ctx, std::vector<glm::vec4>(1), MemoryCategory::Other);
         brickActive = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
         brickWork = makeStorageBuffer(ctx, std::vector<gpu::GpuBrickWork>(1), MemoryCategory::Other);
+        blendRegions = makeStorageBuffer(ctx, std::vector<gpu::GpuBlendRegion>(1), MemoryCategory::Other);
         createPipelines();
         createTimestamps();
     }
@@ -204,6 +211,7 @@ struct Renderer::Impl {
         SdfSceneData data = buildSdfSceneData(scene, gridsBuilt, defaultSdfCacheDir());
         gridValues = makeStorageBuffer(ctx, data.gridValues, MemoryCategory::SdfInitial);
         sdfObjects = makeStorageBuffer(ctx, data.objects, MemoryCategory::Other);
+        if (gridsBuilt.coarse) regionFinder = std::make_unique<BlendRegionFinder>(data.objects, data.gridValues);
     }
 
     void createPipelines() {
@@ -250,14 +258,20 @@ struct Renderer::Impl {
         std::vector<TlasEntry> out;
         bool brickEntries = frame.constants.pipeline == gpu::PIPELINE_HYBRID_B ||
                             frame.constants.pipeline == gpu::PIPELINE_HYBRID_B_SDF;
+        bool regions = (frame.constants.flags & gpu::FRAME_FLAG_BLEND_REGIONS) != 0;
         for (const gpu::GpuInstance& e : frame.entries) {
             bool procedural = (e.mask & gpu::MASK_HYBRID_PROCEDURAL) != 0;
-            // An object without bricks gets address 0: an inactive TLAS instance.
+            // Address 0 is an inactive TLAS instance: an object without bricks, and the field
+            // entries of the selective scheme (kept so that custom index = entry index).
             VkDeviceAddress blas = !procedural   ? meshBlases[e.meshIndex].address()
+                                   : regions      ? 0
                                    : brickEntries ? brickBlases[e.objectIndex].address()
                                                   : proceduralBlases[e.objectIndex].address();
             out.push_back({e.worldFromObject, e.mask, procedural ? kProceduralHitGroup : kTriangleHitGroup, blas});
         }
+        // All regions in one world-space BLAS (primitive i = region i), placed once.
+        if (regions && !frame.regions.empty())
+            out.push_back({glm::mat4(1.0f), gpu::MASK_BLEND_REGION, kProceduralHitGroup, regionBlas.address()});
         return out;
     }
 
@@ -268,6 +282,21 @@ struct Renderer::Impl {
         refillStorageBuffer(ctx, entryBounds, frame.entryBounds, MemoryCategory::ProximityBvh);
         refillStorageBuffer(ctx, proximityNodes, frame.proximity.nodes, MemoryCategory::ProximityBvh);
         refillStorageBuffer(ctx, proximityIndices, frame.proximity.indices, MemoryCategory::ProximityBvh);
+        if (!frame.regions.empty()) {
+            refillStorageBuffer(ctx, blendRegions, frame.regions, MemoryCategory::ProximityBvh);
+            if (rt) {
+                std::vector<Aabb> boxes;
+                for (const gpu::GpuBlendRegion& r : frame.regions) {
+                    Aabb b;
+                    b.lo = r.lo;
+                    b.hi = r.hi;
+                    boxes.push_back(b);
+                }
+                auto t0 = std::chrono::steady_clock::now();
+                regionBlas = buildProceduralBlas(ctx, boxes);
+                stats.regionBlasMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+            }
+        }
         if (rt) tlas = buildTlas(ctx, tlasEntries(frame), tlasInstances, timestamps.get(), kTlasBegin);
         VkDeviceSize outBytes = VkDeviceSize(frame.constants.width) * frame.constants.height * sizeof(gpu::PixelAov);
         if (!output || output.size() < outBytes)
@@ -299,6 +328,7 @@ struct Renderer::Impl {
         buffers[gpu::BINDING_BRICK_NODES] = &brickNodes;
         buffers[gpu::BINDING_BRICK_INDICES] = &brickIndices;
         buffers[gpu::BINDING_BRICK_WORK] = &brickWork;
+        buffers[gpu::BINDING_BLEND_REGIONS] = &blendRegions;
         VkDescriptorBufferInfo infos[gpu::BINDING_COUNT];
         std::vector<VkWriteDescriptorSet> writes;
         for (uint32_t b = 0; b < gpu::BINDING_COUNT; ++b) {
@@ -435,7 +465,8 @@ void Renderer::renderFrameImpl(const FrameDesc& desc) {
     m.uploadSdfData({needsCoarseGrids(desc), needsFineGrids(desc)});
     bool bricks = desc.pipeline == PipelineKind::HybridB;
     if (bricks) m.ensureBricks();
-    FrameData frame = prepareFrame(m.scene, m.geometry, desc, bricks ? &m.brickSet->objectBounds : nullptr);
+    FrameData frame = prepareFrame(m.scene, m.geometry, desc, bricks ? &m.brickSet->objectBounds : nullptr,
+                                   m.regionFinder.get());
     m.stats = FrameStats{};
     m.brickWorkGroups[0] = m.brickWorkGroups[1] = 0;
     if (bricks) {
@@ -444,6 +475,7 @@ void Renderer::renderFrameImpl(const FrameDesc& desc) {
         m.stats.bricksTotal = plan.bricksTotal;
         m.uploadBrickPlan(std::move(plan));
     }
+    m.stats.regions = frame.regionStats;
     m.stats.instanceBvhCpuMs = frame.instanceBvhMs;
     m.stats.proximityCpuMs = frame.proximityMs;
     m.uploadFrame(frame);

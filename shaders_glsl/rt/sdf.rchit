@@ -14,7 +14,9 @@ hitAttributeEXT HybridHit attribs;
 void main() {
     payload.found = 1u;
     payload.hit.t = gl_HitTEXT;
-    payload.hit.instanceIndex = gl_InstanceCustomIndexEXT;
+    // Blend regions (the selective scheme) name their entry; SDF entries are their TLAS instance.
+    payload.hit.instanceIndex = (frame.flags & FRAME_FLAG_BLEND_REGIONS) != 0u ? fetchBlendRegion(uint(gl_PrimitiveID)).entry
+                                                                             : gl_InstanceCustomIndexEXT;
     payload.hit.triangleIndex = HIT_PROCEDURAL;
     payload.hit.barycentrics = vec2(0.0);
     payload.hybrid = attribs;

@@ -28,7 +28,8 @@ SHARED_CONST uint BINDING_BRICK_ACTIVE = 19;    // uint per slot: 1 when its tex
 SHARED_CONST uint BINDING_BRICK_NODES = 20;     // BvhNode: per-object brick BVHs (compute backend)
 SHARED_CONST uint BINDING_BRICK_INDICES = 21;   // brick indices referenced by their leaves
 SHARED_CONST uint BINDING_BRICK_WORK = 22;      // GpuBrickWork per refreshed brick this frame
-SHARED_CONST uint BINDING_COUNT = 23;
+SHARED_CONST uint BINDING_BLEND_REGIONS = 23;  // GpuBlendRegion per blend region (selective scheme)
+SHARED_CONST uint BINDING_COUNT = 24;
 
 // Far end of every primary and shadow ray (finite: both backends treat it the same way).
 SHARED_CONST float RAY_TMAX = 1.0e30f;

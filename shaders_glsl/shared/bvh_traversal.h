@@ -5,6 +5,7 @@
 //   BvhNode     fetchInstanceNode(uint i); // node i of the instance BVH (root = 0)
 //   uint        fetchInstanceIndex(uint i); // slot i of the instance BVH's leaf array -> instance id
 //   GpuInstance fetchInstance(uint i);      // instance i
+//   GpuBlendRegion fetchBlendRegion(uint i); // blend region i (leaf slots with ENTRY_REGION_BIT)
 //   GpuMesh     fetchMesh(uint i);          // mesh i
 //   BvhNode     fetchMeshNode(uint i);      // global index into the concatenated mesh-node buffer
 //   uvec3       fetchTriangle(uint i);      // global index into the reordered triangle buffer
@@ -55,6 +56,7 @@ struct TriangleHit {
 BvhNode fetchInstanceNode(uint i);
 uint fetchInstanceIndex(uint i);
 GpuInstance fetchInstance(uint i);
+GpuBlendRegion fetchBlendRegion(uint i);
 GpuMesh fetchMesh(uint i);
 BvhNode fetchMeshNode(uint i);
 uvec3 fetchTriangle(uint i);
@@ -68,8 +70,11 @@ SHARED_CONST float BVH_HUGE = 3.0e38f;
 
 // Entries whose mask has MASK_HYBRID_PROCEDURAL are SDF volumes, not meshes: the traversal asks
 // this function (defined once by every includer, see sdf_trace.h) for the first surface hit
-// inside (tMin, tMax) and records it with triangleIndex = HIT_PROCEDURAL.
-bool intersectProceduralEntry(uint entry, IN(Ray) worldRay, float tMin, float tMax, OUT(float) tHit);
+// inside (tMin, tMax) and records it with triangleIndex = HIT_PROCEDURAL. A leaf slot with
+// ENTRY_REGION_BIT is blend region `region` (fetchBlendRegion) of procedural entry `entry`: the
+// same question, with the SDF work confined to the region's box; otherwise region is
+// NO_BLEND_REGION.
+bool intersectProceduralEntry(uint entry, uint region, IN(Ray) worldRay, float tMin, float tMax, OUT(float) tHit);
 
 // 1/d, except that parallel components map to +-1e37: 1/d would overflow to inf, and then
 // 0 * inf = NaN in the slab test. Their slabs are decided separately (bvhParallelSlab).
@@ -324,10 +329,11 @@ SHARED_INLINE bool traceMeshEntry(IN(Ray) worldRay, uint instanceIndex, IN(GpuIn
     return traceMeshBvh(objectRay, fetchMesh(instance.meshIndex), instanceIndex, tMin, anyHit, hit);
 }
 
-// SDF entry: asks intersectProceduralEntry (see its declaration above).
-SHARED_INLINE bool traceProceduralEntry(IN(Ray) worldRay, uint instanceIndex, float tMin, INOUT(TriangleHit) hit) {
+// SDF entry or blend region: asks intersectProceduralEntry (see its declaration above).
+SHARED_INLINE bool traceProceduralEntry(IN(Ray) worldRay, uint instanceIndex, uint region, float tMin,
+                                        INOUT(TriangleHit) hit) {
     float t;
-    if (!intersectProceduralEntry(instanceIndex, worldRay, tMin, hit.t, t)) return false;
+    if (!intersectProceduralEntry(instanceIndex, region, worldRay, tMin, hit.t, t)) return false;
     hit.t = t;
     hit.instanceIndex = instanceIndex;
     hit.triangleIndex = HIT_PROCEDURAL;
@@ -340,11 +346,14 @@ SHARED_INLINE bool traceInstanceLeaf(IN(Ray) worldRay, IN(BvhNode) leaf, float t
                                      INOUT(TriangleHit) hit) {
     bool found = false;
     for (uint k = 0u; k < leaf.count; ++k) {
-        uint instanceIndex = fetchInstanceIndex(leaf.first + k);
+        uint slot = fetchInstanceIndex(leaf.first + k);
+        uint region = (slot & ENTRY_REGION_BIT) != 0u ? slot & ~ENTRY_REGION_BIT : NO_BLEND_REGION;
+        uint instanceIndex = region != NO_BLEND_REGION ? fetchBlendRegion(region).entry : slot;
         GpuInstance instance = fetchInstance(instanceIndex);
-        if ((instance.mask & cullMask) == 0u) continue;
-        bool h = (instance.mask & MASK_HYBRID_PROCEDURAL) != 0u
-                     ? traceProceduralEntry(worldRay, instanceIndex, tMin, hit)
+        uint mask = region != NO_BLEND_REGION ? MASK_BLEND_REGION : instance.mask;
+        if ((mask & cullMask) == 0u) continue;
+        bool h = (mask & (MASK_HYBRID_PROCEDURAL | MASK_BLEND_REGION)) != 0u
+                     ? traceProceduralEntry(worldRay, instanceIndex, region, tMin, hit)
                      : traceMeshEntry(worldRay, instanceIndex, instance, tMin, anyHit, hit);
         found = found || h;
         if (h && anyHit) return true;
@@ -359,6 +368,7 @@ SHARED_INLINE bool traceTriangleLeaf(IN(Ray) worldRay, IN(BvhNode) leaf, float t
     bool found = false;
     for (uint k = 0u; k < leaf.count; ++k) {
         uint instanceIndex = fetchInstanceIndex(leaf.first + k);
+        if ((instanceIndex & ENTRY_REGION_BIT) != 0u) continue; // a blend region
         GpuInstance instance = fetchInstance(instanceIndex);
         if ((instance.mask & cullMask) == 0u || (instance.mask & MASK_HYBRID_PROCEDURAL) != 0u) continue;
         bool h = traceMeshEntry(worldRay, instanceIndex, instance, tMin, anyHit, hit);

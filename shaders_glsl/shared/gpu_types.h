@@ -11,6 +11,16 @@ MELDRT_NAMESPACE_BEGIN
 SHARED_CONST uint MASK_TRIANGLE_OBJECT = 0x01u;
 SHARED_CONST uint MASK_HYBRID_TRIANGLES = 0x02u;
 SHARED_CONST uint MASK_HYBRID_PROCEDURAL = 0x04u;
+// Blend regions (blend_regions.h): the procedural geometry of the selective hybrid scheme.
+SHARED_CONST uint MASK_BLEND_REGION = 0x08u;
+
+// FrameConstants::flags.
+SHARED_CONST uint FRAME_FLAG_FINE_GRID = 1u;     // mesh fields sample the fine grid (SDF-only baseline)
+SHARED_CONST uint FRAME_FLAG_BLEND_REGIONS = 2u; // selective scheme: procedural hits are blend regions
+
+// An instance-BVH leaf slot with this bit set holds blend region (slot & ~bit), not an entry.
+SHARED_CONST uint ENTRY_REGION_BIT = 0x80000000u;
+SHARED_CONST uint NO_BLEND_REGION = 0xFFFFFFFFu;
 
 // What the procedural (SDF) entries of a frame do (FrameConstants::pipeline).
 SHARED_CONST uint PIPELINE_TRIANGLE = 0u; // no SDF entries
@@ -128,6 +138,18 @@ struct GpuBrickWork {
     uint ids[BRICK_MAX_CONTRIBUTORS];
 };
 
+// A part of world space where blending can change the surface of one hybrid instance (built per
+// frame by engine/frame/blend_regions.cpp; see blend_regions.h). Outside every region of an
+// instance, the instance is exactly its triangles.
+struct GpuBlendRegion {
+    vec3 lo;    // world box
+    uint entry; // the instance's procedural (field) entry
+    vec3 hi;
+    uint count; // contributors in ids (>= 2): the entry's list (gatherContributors), in its order,
+                // without those that provably leave the blend unchanged anywhere in the box
+    uint ids[MAX_BLEND_CONTRIBUTORS];
+};
+
 // Per-frame constants (push constants on both backends).
 struct FrameConstants {
     vec3 cameraPosition;
@@ -146,7 +168,7 @@ struct FrameConstants {
     uint shadowMask;   // instance mask seen by shadow rays
     uint blendOperator; // BLEND_QUADRATIC or BLEND_LSE
     float blendRadius;  // world units
-    uint useFineGrid;   // 1: mesh fields sample the fine grid (SDF-only baseline), 0: the coarse one
+    uint flags;         // FRAME_FLAG_*
     float compositionLower; // triangle/SDF separation below which the triangle is kept
     float compositionUpper; // separation above which the SDF is taken
     uint pipeline;          // PIPELINE_*: what an SDF entry's intersection does
@@ -181,6 +203,7 @@ static_assert(sizeof(meldrt::gpu::GpuBrick) == 32 && offsetof(meldrt::gpu::GpuBr
 static_assert(sizeof(meldrt::gpu::GpuBrickWork) == 48);
 static_assert(sizeof(meldrt::gpu::GpuBox) == 32 && offsetof(meldrt::gpu::GpuBox, hi) == 16);
 static_assert(offsetof(meldrt::gpu::FrameConstants, blendRadius) == 108);
+static_assert(sizeof(meldrt::gpu::GpuBlendRegion) == 64 && offsetof(meldrt::gpu::GpuBlendRegion, hi) == 16);
 #endif
 
 #endif

@@ -10,6 +10,7 @@
 #ifndef MELDRT_SHARED_HYBRID_H
 #define MELDRT_SHARED_HYBRID_H
 
+#include "blend_regions.h"
 #include "composition.h"
 #include "sdf_trace.h"
 
@@ -80,8 +81,13 @@ SHARED_INLINE void setHybridHit(IN(Composite) c, float tS, bool triValid, IN(Tri
 // On a hit, list is the entry's contributors (gatherContributors(entry)), for the shading.
 // shadow: the ray is a shadow ray (any hit), which sees the composed surface as composition.h's
 // shadowSdfCounts / shadowTriangleCounts decide, point by point; h then only holds t.
-SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin,
-                                            float tMax, bool shadow, OUT(float) tHit, OUT(HybridHit) h,
+// region: NO_BLEND_REGION (the thesis's scheme: the whole padded box), or one of the entry's
+// blend regions (the selective scheme): the field is traced only inside the region's box. The
+// triangle candidate still comes from the whole padded box, so a region composes exactly as the
+// thesis's scheme does wherever its SDF hit lies in the region; outside every region the
+// instance's triangles, seen directly, are what that composition would have returned.
+SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, uint region, IN(Ray) worldRay,
+                                            float tMin, float tMax, bool shadow, OUT(float) tHit, OUT(HybridHit) h,
                                             OUT(ContributorList) list) {
     tHit = tMax;
     h = emptyHybridHit(tMax);
@@ -94,14 +100,26 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, I
     // closest hit found so far, which depends on each backend's traversal order, and cutting
     // the segment there could drop a candidate and change the composition.
     if (!clipToSdfEntry(inst, fc.blendRadius, worldRay, tMin, RAY_TMAX, t0, t1)) return false;
+    float s0 = t0;
+    float s1 = t1;
+    GpuBlendRegion r;
+    if (region != NO_BLEND_REGION) {
+        r = fetchBlendRegion(region);
+        if (!clipToBlendRegion(r, worldRay, t0, t1, s0, s1)) return false;
+    }
+    // A region's box can start inside the blended solid, whose surface there (outside the
+    // region) is the union's: that entry point is no surface, so the trace leaves the solid first.
+    bool fromOutside = shadow || s0 > t0;
     TriangleHit tri;
     bool triValid = backendHybridTriangle(worldRay, t0, t1, tri);
-    list = gatherContributors(entry);
+    // A region carries its own list, gathered once per frame (and pruned: see GpuBlendRegion).
+    list = region != NO_BLEND_REGION ? blendRegionContributors(r) : gatherContributors(entry);
     // With itself as its only contributor the blend is the entry's own field, the influence is
     // exactly 0 and every composite is the triangle candidate: no field work can change that.
     bool blends = list.count > 1u;
-    float tS = t1;
-    bool sdfValid = blends && sphereTraceFrom(worldRay, t0, t1, list, fc.blendOperator, fc.blendRadius, false, shadow, tS);
+    float tS = s1;
+    bool sdfValid = blends && sphereTraceFrom(worldRay, s0, s1, list, fc.blendOperator, fc.blendRadius, false,
+                                              fromOutside, tS);
     Candidate sdf;
     sdf.valid = sdfValid;
     sdf.t = tS;
@@ -141,10 +159,10 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, I
     return true;
 }
 
-SHARED_INLINE bool intersectHybridEntry(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
-                                        bool shadow, OUT(float) tHit, OUT(HybridHit) h) {
+SHARED_INLINE bool intersectHybridEntry(IN(FrameConstants) fc, uint entry, uint region, IN(Ray) worldRay, float tMin,
+                                        float tMax, bool shadow, OUT(float) tHit, OUT(HybridHit) h) {
     ContributorList list;
-    return intersectHybridEntryList(fc, entry, worldRay, tMin, tMax, shadow, tHit, h, list);
+    return intersectHybridEntryList(fc, entry, region, worldRay, tMin, tMax, shadow, tHit, h, list);
 }
 
 // The triangle hit a hybrid result stands for when it is all triangle (alpha == 0).

@@ -43,12 +43,14 @@ layout(set = 0, binding = BINDING_BRICK_ACTIVE, scalar) MELDRT_TRACE_READONLY bu
 layout(set = 0, binding = BINDING_BRICK_NODES, scalar) MELDRT_READONLY buffer BrickNodeBuffer { BvhNode brickNodes[]; };
 layout(set = 0, binding = BINDING_BRICK_INDICES, scalar) MELDRT_READONLY buffer BrickIndexBuffer { uint brickIndices[]; };
 layout(set = 0, binding = BINDING_BRICK_WORK, scalar) MELDRT_READONLY buffer BrickWorkBuffer { GpuBrickWork brickWork[]; };
+layout(set = 0, binding = BINDING_BLEND_REGIONS, scalar) MELDRT_READONLY buffer BlendRegionBuffer { GpuBlendRegion blendRegions[]; };
 
 layout(push_constant, scalar) uniform PushConstants { FrameConstants frame; };
 
 BvhNode fetchInstanceNode(uint i) { return instanceNodes[i]; }
 uint fetchInstanceIndex(uint i) { return instanceIndices[i]; }
 GpuInstance fetchInstance(uint i) { return instances[i]; }
+GpuBlendRegion fetchBlendRegion(uint i) { return blendRegions[i]; }
 GpuMesh fetchMesh(uint i) { return meshes[i]; }
 BvhNode fetchMeshNode(uint i) { return meshNodes[i]; }
 uvec3 fetchTriangle(uint i) { return triangles[i]; }
@@ -118,7 +120,7 @@ ContributorList g_contributors;
 // specialization constant), so each pipeline's build holds only its own intersection: none for
 // the triangle pipeline, sphere tracing for SDF-only / Hybrid-A, bricks for Hybrid-B. llvmpipe
 // compiles one build holding all of them for minutes.
-bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, out float tHit) {
+bool intersectProceduralEntry(uint entry, uint region, Ray worldRay, float tMin, float tMax, out float tHit) {
     tHit = tMax;
     if (MELDRT_PIPELINE_OF(frame) == PIPELINE_TRIANGLE) return false; // no SDF entries
     ContributorList list;
@@ -130,7 +132,7 @@ bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, 
     HybridHit h;
     bool found;
     if (MELDRT_PIPELINE_OF(frame) == PIPELINE_HYBRID_A) {
-        found = intersectHybridEntryList(frame, entry, worldRay, tMin, tMax, g_shadowRay, tHit, h, list);
+        found = intersectHybridEntryList(frame, entry, region, worldRay, tMin, tMax, g_shadowRay, tHit, h, list);
     } else {
         found = intersectBrickEntryList(frame, entry, worldRay, tMin, tMax, g_shadowRay, tHit, h, list);
     }
@@ -143,17 +145,17 @@ bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, 
 #elif defined(MELDRT_BRICK_PIPELINE)
 // The ray-tracing stages come in two builds so that none holds both intersection algorithms:
 // MELDRT_BRICK_PIPELINE selects Hybrid-B's bricks (bricks.rint), otherwise sphere tracing.
-bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, out float tHit) {
+bool intersectProceduralEntry(uint entry, uint region, Ray worldRay, float tMin, float tMax, out float tHit) {
     HybridHit h;
     bool found = intersectBrickEntry(frame, entry, worldRay, tMin, tMax, g_shadowRay, tHit, h);
     if (found) g_hybridHit = h;
     return found;
 }
 #else
-bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, out float tHit) {
+bool intersectProceduralEntry(uint entry, uint region, Ray worldRay, float tMin, float tMax, out float tHit) {
     if (frame.pipeline != PIPELINE_HYBRID_A) return intersectSdfEntry(frame, entry, worldRay, tMin, tMax, tHit);
     HybridHit h;
-    if (!intersectHybridEntry(frame, entry, worldRay, tMin, tMax, g_shadowRay, tHit, h)) return false;
+    if (!intersectHybridEntry(frame, entry, region, worldRay, tMin, tMax, g_shadowRay, tHit, h)) return false;
     g_hybridHit = h;
     return true;
 }

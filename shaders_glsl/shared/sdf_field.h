@@ -116,6 +116,28 @@ SHARED_INLINE float contributorDistance(IN(GpuInstance) inst, IN(GpuSdfObject) o
     return objectFieldDistance(obj, pObject, fine) * inst.scale;
 }
 
+// Whether the next contributor, whose world distance is at least lowerBound, would leave a blend
+// whose running value is runningDistance (quadratic: the blend so far; LSE: the minimum so far)
+// and whose nearest contributor is at `nearest` exactly as it is, so it need not be sampled:
+// quadratic: a fold at least the radius above the running value is a hard minimum that keeps it
+// (smoothMinQuadratic's term is 0 and its weights 1 and 0, bit for bit); LSE: a term more than
+// LSE_SKIP_RADII radii above the minimum weighs below 2^-26, less than a quarter ulp of the
+// weight sum (>= 1). Not above the nearest distance either, so that stays too.
+SHARED_CONST float LSE_SKIP_RADII = 6.5f; // the LSE reach of blend_regions.h
+
+SHARED_INLINE bool blendSkips(float lowerBound, float runningDistance, float nearest, uint count, uint op,
+                              float radius) {
+    if (count == 0u || !(lowerBound >= nearest)) return false;
+    float reach = op == BLEND_LSE ? LSE_SKIP_RADII * radius : max(radius, 0.0f);
+    return lowerBound - runningDistance >= reach;
+}
+
+// A cheap lower bound of a contributor's world distance: every object surface lies in the model
+// cube, so the distance to that cube bounds it from below (<= 0 inside the cube: no bound).
+SHARED_INLINE float contributorLowerBound(IN(GpuInstance) inst, IN(vec3) pObject) {
+    return sdfBoxDistance(pObject, vec3(MODEL_HALF_EXTENT)) * inst.scale;
+}
+
 // Blended field at world point pWorld over the contributors of `list` (in list order), with
 // operator op (BLEND_*) and radius in world units. fine selects the fine grids. Contributors
 // without a field (SDF_KIND_NONE) are skipped; no contributor at all gives SDF_FAR_DISTANCE.
@@ -130,6 +152,8 @@ SHARED_INLINE FieldSample evalBlendedField(IN(vec3) pWorld, IN(ContributorList) 
         GpuSdfObject obj = fetchSdfObject(inst.objectIndex);
         if (obj.kind == SDF_KIND_NONE) continue;
         vec3 p = instanceObjectPoint(inst, pWorld);
+        // Far contributors change nothing (blendSkips): their grids are not read.
+        if (blendSkips(contributorLowerBound(inst, p), acc.dist.distance, acc.nearest, acc.dist.count, op, radius)) continue;
         vec3 n = sdfSafeNormalize(mat3(inst.worldFromObject) * objectFieldNormal(obj, p, fine), vec3(0.0f, 1.0f, 0.0f));
         blendAdd(acc, contributorDistance(inst, obj, p, fine), n, inst.color, op, radius);
     }
@@ -139,11 +163,16 @@ SHARED_INLINE FieldSample evalBlendedField(IN(vec3) pWorld, IN(ContributorList) 
 // Distance of evalBlendedField, with the same arithmetic, without normals and colours.
 SHARED_INLINE float evalBlendedDistance(IN(vec3) pWorld, IN(ContributorList) list, uint op, float radius, bool fine) {
     DistanceBlend acc = distanceBlendInit();
+    float nearest = SDF_FAR_DISTANCE; // as BlendAccumulator::nearest, for the same skips
     for (uint k = 0u; k < list.count; ++k) {
         GpuInstance inst = fetchInstance(list.ids[k]);
         GpuSdfObject obj = fetchSdfObject(inst.objectIndex);
         if (obj.kind == SDF_KIND_NONE) continue;
-        distanceBlendAdd(acc, contributorDistance(inst, obj, instanceObjectPoint(inst, pWorld), fine), op, radius);
+        vec3 p = instanceObjectPoint(inst, pWorld);
+        if (blendSkips(contributorLowerBound(inst, p), acc.distance, nearest, acc.count, op, radius)) continue;
+        float d = contributorDistance(inst, obj, p, fine);
+        nearest = acc.count == 0u ? d : min(nearest, d);
+        distanceBlendAdd(acc, d, op, radius);
     }
     return distanceBlendFinish(acc, op, radius);
 }

@@ -49,7 +49,7 @@ SHARED_INLINE bool intersectSdfEntryList(IN(FrameConstants) fc, uint entry, IN(R
     float tExit;
     if (!clipToSdfEntry(inst, fc.blendRadius, worldRay, tMin, tMax, tEnter, tExit)) return false;
     list = gatherContributors(entry);
-    return sphereTrace(worldRay, tEnter, tExit, list, fc.blendOperator, fc.blendRadius, fc.useFineGrid != 0u, tHit);
+    return sphereTrace(worldRay, tEnter, tExit, list, fc.blendOperator, fc.blendRadius, (fc.flags & FRAME_FLAG_FINE_GRID) != 0u, tHit);
 }
 
 SHARED_INLINE bool intersectSdfEntry(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
@@ -64,7 +64,7 @@ SHARED_INLINE SurfacePoint sdfSurfaceList(IN(FrameConstants) fc, IN(Ray) ray, IN
                                           IN(ContributorList) list) {
     SurfacePoint sp;
     sp.position = ray.origin + hit.t * ray.direction;
-    FieldSample s = evalBlendedField(sp.position, list, fc.blendOperator, fc.blendRadius, fc.useFineGrid != 0u);
+    FieldSample s = evalBlendedField(sp.position, list, fc.blendOperator, fc.blendRadius, (fc.flags & FRAME_FLAG_FINE_GRID) != 0u);
     sp.geometricNormal = s.normal;
     sp.shadingNormal = s.normal;
     sp.albedo = s.color;

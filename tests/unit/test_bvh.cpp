@@ -819,13 +819,14 @@ layout(scalar, binding = 7) writeonly buffer H { vec4 results[]; };
 BvhNode fetchInstanceNode(uint i) { return instanceNodes[i]; }
 uint fetchInstanceIndex(uint i) { return instanceIndices[i]; }
 GpuInstance fetchInstance(uint i) { return instances[i]; }
+GpuBlendRegion fetchBlendRegion(uint i) { GpuBlendRegion r; r.lo = vec3(0.0); r.hi = vec3(0.0); r.entry = 0u; r.count = 0u; for (uint k = 0u; k < MAX_BLEND_CONTRIBUTORS; ++k) r.ids[k] = 0u; return r; }
 GpuMesh fetchMesh(uint i) { return meshes[i]; }
 BvhNode fetchMeshNode(uint i) { return meshNodes[i]; }
 uvec3 fetchTriangle(uint i) { return triangles[i]; }
 vec3 fetchPosition(uint i) { return positions[i]; }
 #include "bvh_traversal.h"
 // This test has no SDF entries; every includer defines the procedural hook.
-bool intersectProceduralEntry(uint entry, Ray worldRay, float tMin, float tMax, out float tHit) {
+bool intersectProceduralEntry(uint entry, uint region, Ray worldRay, float tMin, float tMax, out float tHit) {
     tHit = tMax;
     return false;
 }

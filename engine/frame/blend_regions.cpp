@@ -1,0 +1,347 @@
+#include "frame/blend_regions.h"
+
+#include "core/error.h"
+#include "shared/blend_regions.h"
+#include "shared/sdf_field.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <unordered_map>
+
+namespace meldrt {
+
+namespace {
+
+// Per voxel (the cell between 8 centres): the norm of the three partial-derivative bounds.
+template <class F> void forEachVoxelBound(const float* v, uint32_t n, F&& f) {
+    auto at = [&](uint32_t x, uint32_t y, uint32_t z) { return v[(size_t(z) * n + y) * n + x]; };
+    for (uint32_t z = 0; z + 1 < n; ++z)
+        for (uint32_t y = 0; y + 1 < n; ++y)
+            for (uint32_t x = 0; x + 1 < n; ++x) {
+                float gx = 0.0f, gy = 0.0f, gz = 0.0f;
+                for (uint32_t a = 0; a < 2; ++a)
+                    for (uint32_t b = 0; b < 2; ++b) {
+                        gx = std::max(gx, std::abs(at(x + 1, y + a, z + b) - at(x, y + a, z + b)));
+                        gy = std::max(gy, std::abs(at(x + a, y + 1, z + b) - at(x + a, y, z + b)));
+                        gz = std::max(gz, std::abs(at(x + a, y + b, z + 1) - at(x + a, y + b, z)));
+                    }
+                float l = std::sqrt(gx * gx + gy * gy + gz * gz) * float(n); // per object unit
+                if (!std::isfinite(l)) throw Error("blend regions: a grid holds non-finite values");
+                f(x, y, z, l);
+            }
+}
+
+} // namespace
+
+float gridLipschitz(const float* v, uint32_t n) {
+    float best = 1.0f;
+    forEachVoxelBound(v, n, [&](uint32_t, uint32_t, uint32_t, float l) { best = std::max(best, l); });
+    return best;
+}
+
+GridLipschitzBlocks::GridLipschitzBlocks(const float* v, uint32_t n) : n_(n) {
+    blocks_ = n < 2 ? 1 : (n - 2) / kBlockVoxels + 1; // voxels 0 .. n - 2 per axis
+    values_.assign(size_t(blocks_) * blocks_ * blocks_, 1.0f);
+    if (n < 2) return;
+    forEachVoxelBound(v, n, [&](uint32_t x, uint32_t y, uint32_t z, float l) {
+        float& b = values_[(size_t(z / kBlockVoxels) * blocks_ + y / kBlockVoxels) * blocks_ + x / kBlockVoxels];
+        b = std::max(b, l);
+    });
+}
+
+float GridLipschitzBlocks::over(const glm::vec3& lo, const glm::vec3& hi) const {
+    if (n_ < 2) return 1.0f;
+    // Voxel g spans centres g .. g + 1, i.e. object coordinates -0.5 + (g + 0.5) / n onwards.
+    auto voxel = [&](float c) {
+        float g = std::floor((c + 0.5f) * float(n_) - 0.5f);
+        return uint32_t(std::clamp(g, 0.0f, float(n_ - 2)));
+    };
+    glm::uvec3 a(voxel(lo.x), voxel(lo.y), voxel(lo.z)), b(voxel(hi.x), voxel(hi.y), voxel(hi.z));
+    a /= kBlockVoxels;
+    b /= kBlockVoxels;
+    float best = 1.0f;
+    for (uint32_t z = a.z; z <= b.z; ++z)
+        for (uint32_t y = a.y; y <= b.y; ++y)
+            for (uint32_t x = a.x; x <= b.x; ++x) best = std::max(best, values_[(size_t(z) * blocks_ + y) * blocks_ + x]);
+    return best;
+}
+
+BlendRegionFinder::BlendRegionFinder(const std::vector<gpu::GpuSdfObject>& objects,
+                                     const std::vector<float>& gridValues) {
+    data_.objects = objects;
+    lipschitz_.assign(objects.size(), 1.0f);
+    blocks_.resize(objects.size());
+    for (size_t o = 0; o < objects.size(); ++o) {
+        gpu::GpuSdfObject& obj = data_.objects[o];
+        obj.fineOffset = 0;
+        obj.fineResolution = 0;
+        if (obj.kind != gpu::SDF_KIND_GRID) continue;
+        uint64_t n = obj.coarseResolution;
+        uint64_t count = n * n * n;
+        if (n == 0 || uint64_t(obj.coarseOffset) + count > gridValues.size())
+            throw Error("blend regions: object " + std::to_string(o) + " has no coarse grid in the SDF data");
+        uint32_t offset = uint32_t(data_.gridValues.size());
+        data_.gridValues.insert(data_.gridValues.end(), gridValues.begin() + obj.coarseOffset,
+                                gridValues.begin() + obj.coarseOffset + count);
+        obj.coarseOffset = offset;
+        blocks_[o] = GridLipschitzBlocks(data_.gridValues.data() + offset, uint32_t(n));
+        lipschitz_[o] = blocks_[o].max();
+    }
+}
+
+namespace {
+
+struct Contributor {
+    gpu::GpuInstance instance;
+    gpu::GpuSdfObject object;
+    const GridLipschitzBlocks* blocks; // grids; primitives (exact distances) have none: 1
+};
+
+struct CellKey {
+    uint32_t x, y, z;
+    uint32_t mask; // contributors that matter in the cell
+    bool operator==(const CellKey& o) const { return x == o.x && y == o.y && z == o.z && mask == o.mask; }
+};
+
+struct CellKeyHash {
+    size_t operator()(const CellKey& k) const {
+        return (size_t(k.x) * 73856093u) ^ (size_t(k.y) * 19349663u) ^ (size_t(k.z) * 83492791u) ^ (size_t(k.mask) << 40);
+    }
+};
+
+struct Search {
+    const std::vector<Contributor>* contributors;
+    uint32_t op;
+    float radius;
+    float band;
+    uint32_t depth;
+    glm::vec3 rootLo;
+    glm::vec3 leafSize;
+    std::vector<CellKey> kept;
+    uint64_t tested = 0;
+    std::vector<float> lo, hi; // per contributor: bounds of its distance over the cell
+
+    // Whether the cell (centre c, world half-diagonal h) can hold a point where the blend differs
+    // from the union and lies within band of 0. Each distance is bounded over the cell by its
+    // Lipschitz constant; the blend is then evaluated on those intervals (see blend_regions.h
+    // for why each step holds).
+    // Returns 0 when it cannot; otherwise the contributors (bit k: list entry k) that can change
+    // the blend in the cell. The others are exact no-ops there: a hard fold that keeps the
+    // running value returns it bit for bit (smoothMinQuadratic's term is 0, its weights 1 and 0),
+    // and an LSE term past the reach adds less than a quarter ulp. The entry (bit 0) is kept.
+    uint32_t mayBlend(const glm::vec3& c, float h) {
+        ++tested;
+        if (!(radius > 0.0f)) return 0; // both operators are the hard minimum
+        const auto& ks = *contributors;
+        lo.resize(ks.size());
+        hi.resize(ks.size());
+        float unionLo = 1e30f, unionHi = 1e30f;
+        for (size_t j = 0; j < ks.size(); ++j) {
+            const Contributor& k = ks[j];
+            glm::vec3 p = gpu::instanceObjectPoint(k.instance, c);
+            float d = gpu::contributorDistance(k.instance, k.object, p, false);
+            float r = h / k.instance.scale; // the cell's ball in object units
+            float l = k.blocks ? k.blocks->over(p - glm::vec3(r), p + glm::vec3(r)) : 1.0f;
+            lo[j] = d - l * h;
+            hi[j] = d + l * h;
+            unionLo = std::min(unionLo, lo[j]);
+            unionHi = std::min(unionHi, hi[j]);
+        }
+        // Both operators are non-decreasing in every input (their weights are >= 0), so the
+        // blend of the lower bounds bounds the blend from below, that of the upper ones above.
+        gpu::DistanceBlend accLoB = gpu::distanceBlendInit(), accHiB = gpu::distanceBlendInit();
+        for (size_t j = 0; j < ks.size(); ++j) {
+            gpu::distanceBlendAdd(accLoB, lo[j], op, radius);
+            gpu::distanceBlendAdd(accHiB, hi[j], op, radius);
+        }
+        float blendLo = gpu::distanceBlendFinish(accLoB, op, radius);
+        float blendHi = gpu::distanceBlendFinish(accHiB, op, radius);
+        if (!(blendLo <= band && blendHi >= -band)) return 0;
+        uint32_t mask = 1u;
+        if (op == gpu::BLEND_LSE) {
+            // Terms further than the reach over the smallest distance add nothing in float.
+            uint32_t matter = 0;
+            for (size_t j = 0; j < ks.size(); ++j)
+                if (lo[j] < unionHi + gpu::LSE_REACH_RADII * radius) {
+                    ++matter;
+                    mask |= 1u << j;
+                }
+            if (matter < 2) return 0;
+        } else {
+            // The pairwise fold in list order: a fold is a hard minimum when the running value
+            // and the new distance are at least the radius apart over the whole cell.
+            float accLo = lo[0], accHi = hi[0];
+            uint32_t soft = 0;
+            for (size_t j = 1; j < ks.size(); ++j) {
+                bool keeps = lo[j] - accHi >= radius;         // hard, the running value stays
+                bool hard = keeps || accLo - hi[j] >= radius; // or hard, the new distance wins
+                if (!keeps) mask |= 1u << j;
+                accLo = std::min(accLo, lo[j]) - (hard ? 0.0f : 0.25f * radius); // one fold's dip
+                accHi = std::min(accHi, hi[j]);
+                soft += hard ? 0 : 1;
+            }
+            if (soft == 0) return 0; // every fold hard: the blend is the union here
+        }
+        return mask;
+    }
+
+    void visit(uint32_t level, uint32_t x, uint32_t y, uint32_t z) {
+        uint32_t span = 1u << (depth - level); // leaves per axis under this cell
+        glm::vec3 lo = rootLo + leafSize * glm::vec3(float(x), float(y), float(z));
+        glm::vec3 size = leafSize * float(span);
+        float h = 0.5f * glm::length(size);
+        uint32_t mask = mayBlend(lo + 0.5f * size, h);
+        if (mask == 0) return;
+        if (level == depth) {
+            kept.push_back({x, y, z, mask});
+            return;
+        }
+        uint32_t half = span / 2;
+        for (uint32_t i = 0; i < 8; ++i)
+            visit(level + 1, x + ((i & 1) ? half : 0), y + ((i & 2) ? half : 0), z + ((i & 4) ? half : 0));
+    }
+};
+
+// Connected groups (26-neighbourhood) of the kept cells, as boxes of cell coordinates.
+std::vector<std::pair<CellKey, CellKey>> groupCells(const std::vector<CellKey>& cells) {
+    std::unordered_map<CellKey, uint32_t, CellKeyHash> index;
+    for (uint32_t i = 0; i < cells.size(); ++i) index.emplace(cells[i], i);
+    std::vector<uint32_t> parent(cells.size());
+    std::iota(parent.begin(), parent.end(), 0u);
+    auto find = [&](uint32_t a) {
+        while (parent[a] != a) a = parent[a] = parent[parent[a]];
+        return a;
+    };
+    for (uint32_t i = 0; i < cells.size(); ++i)
+        for (int dz = -1; dz <= 1; ++dz)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    CellKey n{uint32_t(int(cells[i].x) + dx), uint32_t(int(cells[i].y) + dy), uint32_t(int(cells[i].z) + dz),
+                              cells[i].mask};
+                    auto it = index.find(n);
+                    if (it != index.end()) parent[find(i)] = find(it->second);
+                }
+    std::unordered_map<uint32_t, std::pair<CellKey, CellKey>> boxes;
+    for (uint32_t i = 0; i < cells.size(); ++i) {
+        auto [it, inserted] = boxes.emplace(find(i), std::make_pair(cells[i], cells[i]));
+        if (inserted) continue;
+        CellKey& lo = it->second.first;
+        CellKey& hi = it->second.second;
+        lo = {std::min(lo.x, cells[i].x), std::min(lo.y, cells[i].y), std::min(lo.z, cells[i].z), lo.mask};
+        hi = {std::max(hi.x, cells[i].x), std::max(hi.y, cells[i].y), std::max(hi.z, cells[i].z), hi.mask};
+    }
+    std::vector<std::pair<CellKey, CellKey>> out;
+    for (auto& [root, box] : boxes) out.push_back(box);
+    // Deterministic order (the map's is not).
+    std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) {
+        return std::tie(a.first.z, a.first.y, a.first.x, a.first.mask) < std::tie(b.first.z, b.first.y, b.first.x, b.first.mask);
+    });
+    return out;
+}
+
+bool overlaps(const Aabb& a, const Aabb& b) {
+    return a.lo.x <= b.hi.x && b.lo.x <= a.hi.x && a.lo.y <= b.hi.y && b.lo.y <= a.hi.y && a.lo.z <= b.hi.z &&
+           b.lo.z <= a.hi.z;
+}
+
+struct MaskedBox {
+    Aabb box;
+    uint32_t mask;
+};
+
+// Overlapping boxes of one entry would trace the same space twice: merge them, with the union
+// of their contributors (a contributor that leaves the blend unchanged somewhere changes
+// nothing there by being evaluated).
+void mergeOverlapping(std::vector<MaskedBox>& boxes) {
+    bool merged = true;
+    while (merged) {
+        merged = false;
+        for (size_t i = 0; i < boxes.size() && !merged; ++i)
+            for (size_t j = i + 1; j < boxes.size(); ++j)
+                if (overlaps(boxes[i].box, boxes[j].box)) {
+                    boxes[i].box.expand(boxes[j].box);
+                    boxes[i].mask |= boxes[j].mask;
+                    boxes.erase(boxes.begin() + long(j));
+                    merged = true;
+                    break;
+                }
+    }
+}
+
+} // namespace
+
+std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame, float band, uint32_t depth,
+                                                         BlendRegionStats* stats) const {
+    auto start = std::chrono::steady_clock::now();
+    if (depth > kMaxDepth) throw Error("blend regions: octree depth " + std::to_string(depth) + " is above " +
+                                       std::to_string(kMaxDepth));
+    if (frame.entryBounds.size() != frame.entries.size()) throw Error("blend regions: entry bounds do not match entries");
+    const uint32_t op = frame.constants.blendOperator;
+    const float radius = frame.constants.blendRadius;
+    // Contributor lists exactly as the shaders gather them.
+    std::vector<gpu::ContributorList> lists(frame.entries.size());
+    {
+        CpuSdfData proximity{{}, {}, frame.proximity, frame.entryBounds};
+        CpuSdfData::Bind bind(proximity);
+        for (uint32_t e = 0; e < frame.entries.size(); ++e)
+            if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL) lists[e] = gpu::gatherContributors(e);
+    }
+    CpuSdfData::Bind bind(data_);
+    std::vector<gpu::GpuBlendRegion> regions;
+    BlendRegionStats s;
+    for (uint32_t e = 0; e < frame.entries.size(); ++e) {
+        if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL || lists[e].count < 2) continue;
+        ++s.entriesBlending;
+        std::vector<Contributor> contributors;
+        for (uint32_t k = 0; k < lists[e].count; ++k) {
+            const gpu::GpuInstance& inst = frame.entries[lists[e].ids[k]];
+            if (inst.objectIndex >= data_.objects.size()) throw Error("blend regions: entry without a scene object");
+            const gpu::GpuSdfObject& obj = data_.objects[inst.objectIndex];
+            contributors.push_back({inst, obj, obj.kind == gpu::SDF_KIND_GRID ? &blocks_[inst.objectIndex] : nullptr});
+        }
+        Aabb root;
+        root.lo = frame.entryBounds[e].lo;
+        root.hi = frame.entryBounds[e].hi;
+        if (root.empty()) continue;
+        Search search;
+        search.contributors = &contributors;
+        search.op = op;
+        search.radius = radius;
+        search.band = band;
+        search.depth = depth;
+        search.rootLo = root.lo;
+        search.leafSize = root.extent() / float(1u << depth);
+        search.visit(0, 0, 0, 0);
+        s.cellsTested += search.tested;
+        s.cellsKept += search.kept.size();
+        std::vector<MaskedBox> boxes;
+        for (const auto& [lo, hi] : groupCells(search.kept)) {
+            Aabb b;
+            b.lo = root.lo + search.leafSize * glm::vec3(float(lo.x), float(lo.y), float(lo.z));
+            b.hi = root.lo + search.leafSize * glm::vec3(float(hi.x + 1), float(hi.y + 1), float(hi.z + 1));
+            // Rounding of lo + size * i must not shave a kept cell: the root box bounds it anyway.
+            b.lo = glm::max(root.lo, b.lo - 1e-6f * glm::max(glm::vec3(1.0f), glm::abs(b.lo)));
+            b.hi = glm::min(root.hi, b.hi + 1e-6f * glm::max(glm::vec3(1.0f), glm::abs(b.hi)));
+            boxes.push_back({b, lo.mask});
+        }
+        mergeOverlapping(boxes);
+        for (const MaskedBox& b : boxes) {
+            gpu::GpuBlendRegion r{};
+            r.lo = b.box.lo;
+            r.hi = b.box.hi;
+            r.entry = e;
+            for (uint32_t k = 0; k < lists[e].count; ++k)
+                if (b.mask & (1u << k)) r.ids[r.count++] = lists[e].ids[k];
+            for (uint32_t k = r.count; k < gpu::MAX_BLEND_CONTRIBUTORS; ++k) r.ids[k] = e;
+            regions.push_back(r);
+        }
+    }
+    s.regions = uint32_t(regions.size());
+    s.cpuMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    if (stats) *stats = s;
+    return regions;
+}
+
+} // namespace meldrt

@@ -1,0 +1,76 @@
+// Blend regions, per frame (the selective hybrid scheme): for each hybrid instance, the boxes of
+// world space where blending can change its surface (see shaders_glsl/shared/blend_regions.h for
+// what a region promises and why its reach suffices). This is the one place that decides where
+// SDF work happens: outside its regions an instance is its triangles.
+//
+// How they are found. The instance's padded box is subdivided as an octree. A cell is dropped as
+// soon as its Lipschitz bounds show that fewer than two contributors come within reach of it, or
+// that the blended surface cannot lie within `band` of it: with the cell's centre c and world
+// half-diagonal h, a field f with Lipschitz constant L lies in [f(c) - L h, f(c) + L h] over the
+// cell. Cells kept at the finest level are merged into boxes (connected groups, then
+// overlapping boxes), clipped to the padded box.
+//
+// Lipschitz constants. Primitives are exact distances: 1. A grid's trilinear interpolant has, in
+// each voxel, partial derivatives bounded by the largest difference along that axis over the
+// voxel's four edges, divided by the voxel size; the field outside the voxel centres' span
+// (sdf_field.h's sampleGrid) adds a 1-Lipschitz term. So L = max(1, max over voxels of the norm
+// of those three bounds), measured from the grid values themselves, sign errors included.
+// Uniform scale leaves it unchanged (world distance and world length scale alike).
+#pragma once
+
+#include "frame/frame_setup.h"
+#include "sdf/cpu_sdf_data.h"
+
+#include <algorithm>
+#include <cstdint>
+#include <vector>
+
+namespace meldrt {
+
+// Lipschitz constant of a grid of resolution n (values in z, y, x order): see above.
+float gridLipschitz(const float* values, uint32_t n);
+
+// The same bound per block of kBlockVoxels^3 voxels, so one bad voxel (a sign flip, the edge of
+// the narrow band) only widens the bounds near it.
+class GridLipschitzBlocks {
+public:
+    static constexpr uint32_t kBlockVoxels = 4;
+    GridLipschitzBlocks() = default;
+    GridLipschitzBlocks(const float* values, uint32_t n);
+    // Over every voxel that an object-space box [lo, hi] touches (clamped to the grid, where the
+    // field outside it takes its values from), at least 1.
+    float over(const glm::vec3& lo, const glm::vec3& hi) const;
+    float max() const { return values_.empty() ? 1.0f : *std::max_element(values_.begin(), values_.end()); }
+
+private:
+    uint32_t n_ = 0, blocks_ = 0;
+    std::vector<float> values_;
+};
+
+class BlendRegionFinder {
+public:
+    // objects and gridValues: the scene's SDF data (SdfSceneData); only the coarse grids are kept.
+    BlendRegionFinder(const std::vector<gpu::GpuSdfObject>& objects, const std::vector<float>& gridValues);
+
+    // The regions of every procedural entry of the frame (entries, entryBounds and proximity
+    // must be those of prepareFrame), in entry order. band: world half-width around the blended
+    // surface that the regions must hold (compositionLower: far more than the sphere tracer's
+    // tolerance). depth: octree levels below the padded box (4: cells of 1/16 of it; finer levels
+    // cost 3-5x the CPU time per level and, measured on the bench grid, traced slower: more,
+    // overlapping boxes).
+    std::vector<gpu::GpuBlendRegion> find(const FrameData& frame, float band, uint32_t depth = kDefaultDepth,
+                                          BlendRegionStats* stats = nullptr) const;
+
+    float lipschitz(uint32_t objectIndex) const { return lipschitz_.at(objectIndex); }
+    const CpuSdfData& fields() const { return data_; }
+
+    static constexpr uint32_t kDefaultDepth = 4;
+    static constexpr uint32_t kMaxDepth = 8;
+
+private:
+    CpuSdfData data_; // coarse grids only (fine resolutions cleared)
+    std::vector<float> lipschitz_;
+    std::vector<GridLipschitzBlocks> blocks_;
+};
+
+} // namespace meldrt

@@ -1,0 +1,223 @@
+// Blend regions (engine/frame/blend_regions.*): conservative on random scenes, exact where they
+// prune contributors, empty where nothing blends, and Lipschitz bounds that hold.
+#include "accel/cpu_scene_bvh.h"
+#include "frame/blend_regions.h"
+#include "frame/frame_setup.h"
+#include "frame/sdf_scene.h"
+#include "scene/scene.h"
+#include "sdf/sdf_cache.h"
+#include "shared/blend_regions.h"
+#include "shared/sdf_field.h"
+
+#include <catch2/catch_test_macros.hpp>
+
+#include <cmath>
+#include <random>
+
+using namespace meldrt;
+
+namespace {
+
+Scene loadTestScene(const char* relative) { return loadScene(std::string(MELDRT_SOURCE_DIR) + "/" + relative); }
+
+bool inside(const gpu::GpuBlendRegion& r, const glm::vec3& p) {
+    return p.x >= r.lo.x && p.x <= r.hi.x && p.y >= r.lo.y && p.y <= r.hi.y && p.z >= r.lo.z && p.z <= r.hi.z;
+}
+
+// A few hybrid instances of the default scene's objects (Suzanne's grid and the four
+// primitives), clustered so that they reach each other, rotated and scaled at random.
+Scene randomScene(const Scene& base, std::mt19937& rng) {
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    Scene s = base;
+    s.instances.clear();
+    std::vector<uint32_t> hybrids;
+    for (uint32_t o = 0; o < base.objects.size(); ++o)
+        if (base.objects[o].type == ObjectType::Hybrid) hybrids.push_back(o);
+    uint32_t n = 2 + uint32_t(u(rng) * 3.0f); // 2..4
+    for (uint32_t i = 0; i < n; ++i) {
+        Instance in;
+        in.objectIndex = hybrids[size_t(u(rng) * float(hybrids.size())) % hybrids.size()];
+        in.position = glm::vec3(u(rng), u(rng), u(rng)) * 0.9f - 0.45f;
+        in.rotationDeg = glm::vec3(u(rng), u(rng), u(rng)) * 360.0f;
+        in.scale = 0.5f + u(rng);
+        s.instances.push_back(in);
+    }
+    s.blend.op = u(rng) < 0.5f ? BlendOperator::Quadratic : BlendOperator::Lse;
+    s.blend.radius = 0.03f + 0.27f * u(rng);
+    return s;
+}
+
+} // namespace
+
+TEST_CASE("blend regions hold every point near the blended surface where the blend differs from the union",
+          "[regions]") {
+    const Scene base = loadTestScene("scenes/default.json");
+    const SdfSceneData fields = buildSdfSceneData(base, {true, false}, defaultSdfCacheDir());
+    const BlendRegionFinder finder(fields.objects, fields.gridValues);
+    const GeometryBuffers geometry = buildGeometryBuffers(base.meshes);
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    const int kScenes = 1000, kSamples = 1000;
+    size_t moved = 0, outside = 0, listMismatch = 0, quadraticMoved = 0, lseMoved = 0;
+    size_t outsideShrunk = 0; // against regions shrunk by 20 %: shows the check can fail
+    for (int sc = 0; sc < kScenes; ++sc) {
+        Scene s = randomScene(base, rng);
+        FrameDesc desc;
+        desc.width = desc.height = 8;
+        desc.pipeline = PipelineKind::HybridA;
+        FrameData frame = prepareFrame(s, geometry, desc, nullptr, &finder);
+        const float band = frame.constants.compositionLower;
+        CpuTraceScene trace = CpuTraceScene::fromBuffers(geometry, frame.entries, frame.entryBvh, frame.regions);
+        CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
+        CpuTraceScene::Bind bindTrace(trace);
+        CpuSdfData::Bind bindSdf(sdf);
+        for (uint32_t e = 0; e < frame.entries.size(); ++e) {
+            if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
+            gpu::ContributorList list = gpu::gatherContributors(e);
+            const gpu::GpuBox box = frame.entryBounds[e];
+            for (int k = 0; k < kSamples; ++k) {
+                glm::vec3 p = box.lo + (box.hi - box.lo) * glm::vec3(u(rng), u(rng), u(rng));
+                float b = gpu::evalBlendedDistance(p, list, frame.constants.blendOperator, frame.constants.blendRadius, false);
+                gpu::FieldSample f = gpu::evalBlendedField(p, list, frame.constants.blendOperator, frame.constants.blendRadius, false);
+                if (!(std::abs(b - f.nearest) > 1e-6f) || !(std::abs(b) <= band)) continue;
+                ++moved;
+                (s.blend.op == BlendOperator::Lse ? lseMoved : quadraticMoved) += 1;
+                const gpu::GpuBlendRegion* in = nullptr;
+                for (const gpu::GpuBlendRegion& r : frame.regions)
+                    if (r.entry == e && inside(r, p)) in = &r;
+                bool inShrunk = false;
+                for (const gpu::GpuBlendRegion& r : frame.regions) {
+                    gpu::GpuBlendRegion shrunk = r;
+                    glm::vec3 c = 0.5f * (r.lo + r.hi), h = 0.4f * (r.hi - r.lo);
+                    shrunk.lo = c - h;
+                    shrunk.hi = c + h;
+                    inShrunk = inShrunk || (r.entry == e && inside(shrunk, p));
+                }
+                outsideShrunk += inShrunk ? 0 : 1;
+                if (!in) {
+                    ++outside;
+                    continue;
+                }
+                // The region's pruned list gives the same blend there.
+                float br = gpu::evalBlendedDistance(p, gpu::blendRegionContributors(*in), frame.constants.blendOperator,
+                                                    frame.constants.blendRadius, false);
+                if (!(std::abs(br - b) <= 1e-6f * std::max(1.0f, std::abs(b)))) ++listMismatch;
+            }
+        }
+    }
+    INFO("points where the blend moved the field near its surface: " << moved << " (quadratic " << quadraticMoved
+                                                                       << ", LSE " << lseMoved << ")");
+    CHECK(quadraticMoved > 5000); // the test exercises both operators, often
+    CHECK(lseMoved > 5000);
+    CHECK(outsideShrunk > 100);
+    CHECK(outside == 0);
+    CHECK(listMismatch == 0);
+}
+
+TEST_CASE("instances out of each other's reach have no blend regions; close ones do", "[regions]") {
+    Scene s = loadTestScene("tests/image/scenes/bridge_shadow.json");
+    const SdfSceneData fields = buildSdfSceneData(s, {true, false}, defaultSdfCacheDir());
+    const BlendRegionFinder finder(fields.objects, fields.gridValues);
+    const GeometryBuffers geometry = buildGeometryBuffers(s.meshes);
+    FrameDesc desc;
+    desc.width = desc.height = 8;
+    desc.pipeline = PipelineKind::HybridA;
+    FrameData close = prepareFrame(s, geometry, desc, nullptr, &finder);
+    CHECK(close.regions.size() >= 2); // each of the two blending instances has one
+    CHECK(close.regionStats.entriesBlending == 2);
+    for (const gpu::GpuBlendRegion& r : close.regions) CHECK(r.count == 2);
+    // Regions are smaller than the padded boxes: the far sides of the ball and the crate are theirs.
+    for (const gpu::GpuBlendRegion& r : close.regions) {
+        const gpu::GpuBox& b = close.entryBounds[r.entry];
+        glm::vec3 re = r.hi - r.lo, be = b.hi - b.lo;
+        CHECK(re.x * re.y * re.z < 0.75f * be.x * be.y * be.z);
+    }
+    s.instances[1].position.x += 3.0f;
+    FrameData apart = prepareFrame(s, geometry, desc, nullptr, &finder);
+    CHECK(apart.regions.empty());
+    CHECK(apart.regionStats.entriesBlending == 0);
+    // Traced: only the triangles (and no procedural entry) are in the instance BVH.
+    for (uint32_t slot : apart.entryBvh.indices) {
+        REQUIRE((slot & gpu::ENTRY_REGION_BIT) == 0);
+        CHECK(apart.entries[slot].mask != gpu::MASK_HYBRID_PROCEDURAL);
+    }
+    // The thesis's scheme traces the padded boxes and has no regions.
+    desc.scheme = HybridScheme::Thesis;
+    FrameData thesis = prepareFrame(s, geometry, desc, nullptr, &finder);
+    CHECK(thesis.regions.empty());
+    CHECK((thesis.constants.flags & gpu::FRAME_FLAG_BLEND_REGIONS) == 0);
+    CHECK_THROWS(prepareFrame(s, geometry, FrameDesc{8, 8, 0.0f, PipelineKind::HybridA}, nullptr, nullptr));
+}
+
+TEST_CASE("grid Lipschitz bounds: 1 for a distance, large for a jump, and they hold on a real grid", "[regions]") {
+    const uint32_t n = 16;
+    std::vector<float> linear(n * n * n), jump(n * n * n);
+    for (uint32_t z = 0; z < n; ++z)
+        for (uint32_t y = 0; y < n; ++y)
+            for (uint32_t x = 0; x < n; ++x) {
+                float px = -0.5f + (float(x) + 0.5f) / float(n);
+                linear[(z * n + y) * n + x] = px - 0.1f;
+                jump[(z * n + y) * n + x] = x < n / 2 ? -0.2f : 0.2f;
+            }
+    CHECK(std::abs(gridLipschitz(linear.data(), n) - 1.0f) < 1e-4f);
+    CHECK(gridLipschitz(jump.data(), n) > 6.0f); // 0.4 across one voxel of 1/16
+    GridLipschitzBlocks blocks(jump.data(), n);
+    CHECK(blocks.over(glm::vec3(-0.5f), glm::vec3(-0.3f)) == 1.0f); // away from the jump: flat
+    CHECK(blocks.over(glm::vec3(-0.05f), glm::vec3(0.05f)) > 6.0f);
+
+    const Scene base = loadTestScene("scenes/default.json");
+    const SdfSceneData fields = buildSdfSceneData(base, {true, false}, defaultSdfCacheDir());
+    const BlendRegionFinder finder(fields.objects, fields.gridValues);
+    CpuSdfData::Bind bind(finder.fields());
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(-0.7f, 0.7f);
+    uint32_t grids = 0;
+    for (uint32_t o = 0; o < fields.objects.size(); ++o) {
+        const gpu::GpuSdfObject obj = finder.fields().objects[o];
+        if (obj.kind != gpu::SDF_KIND_GRID) continue;
+        ++grids;
+        GridLipschitzBlocks b(finder.fields().gridValues.data() + obj.coarseOffset, obj.coarseResolution);
+        for (int k = 0; k < 20000; ++k) {
+            glm::vec3 p(u(rng), u(rng), u(rng));
+            glm::vec3 q = p + 0.05f * glm::vec3(u(rng), u(rng), u(rng));
+            float l = b.over(glm::min(p, q), glm::max(p, q));
+            float dp = gpu::objectFieldDistance(obj, p, false), dq = gpu::objectFieldDistance(obj, q, false);
+            REQUIRE(std::abs(dp - dq) <= l * glm::length(p - q) * 1.0001f + 1e-6f);
+        }
+    }
+    CHECK(grids >= 1);
+}
+
+TEST_CASE("the blend equals the union once the others are past the reach gap", "[regions]") {
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    for (uint32_t op : {gpu::BLEND_QUADRATIC, gpu::BLEND_LSE}) {
+        for (int k = 0; k < 20000; ++k) {
+            uint32_t n = 2 + uint32_t(u(rng) * 7.0f); // 2..8
+            float radius = 0.01f + u(rng);
+            float nearest = (u(rng) - 0.5f) * 4.0f;
+            uint32_t where = uint32_t(u(rng) * float(n)) % n;
+            gpu::DistanceBlend acc = gpu::distanceBlendInit();
+            for (uint32_t i = 0; i < n; ++i) {
+                float d = i == where ? nearest : nearest + gpu::blendReachGap(op, radius, n) * (1.0f + 2.0f * u(rng));
+                gpu::distanceBlendAdd(acc, d, op, radius);
+            }
+            REQUIRE(gpu::distanceBlendFinish(acc, op, radius) == nearest);
+        }
+        // And it dips below the union by at most blendMaxDip.
+        for (int k = 0; k < 20000; ++k) {
+            uint32_t n = 2 + uint32_t(u(rng) * 7.0f);
+            float radius = 0.01f + u(rng);
+            gpu::DistanceBlend acc = gpu::distanceBlendInit();
+            float lo = 1e30f;
+            for (uint32_t i = 0; i < n; ++i) {
+                float d = u(rng) * 2.0f * radius;
+                lo = std::min(lo, d);
+                gpu::distanceBlendAdd(acc, d, op, radius);
+            }
+            float b = gpu::distanceBlendFinish(acc, op, radius);
+            REQUIRE(b <= lo + 1e-6f);
+            REQUIRE(b >= lo - gpu::blendMaxDip(op, radius, n) - 1e-5f);
+        }
+    }
+}
