@@ -13,7 +13,7 @@
 
 namespace meldrt::bench {
 
-enum class Method { Triangle, SdfOnly, HybridA, HybridBFull, HybridBIncremental, HybridAThesis };
+enum class Method { Triangle, SdfOnly, HybridA, HybridBFull, HybridBIncremental, HybridAThesis, HybridB };
 enum class Variant { Animated, Static };
 
 struct MethodInfo {
@@ -107,6 +107,9 @@ struct RunResult {
     double tlasGpuMs = 0, brickUpdateGpuMs = 0, traceGpuMs = 0, instanceBvhCpuMs = 0, proximityCpuMs = 0; // averages
     double bricksUpdatedAvg = 0.0;
     uint32_t bricksTotal = 0;
+    double bricksSlottedAvg = 0.0;  // Hybrid-B: bricks with a slot of their own (not base slots)
+    double regionsAvg = 0.0;        // selective scheme: blend regions per frame
+    double regionCpuMs = 0.0;       // ... and their search plus (rt) region BLAS build, per frame
     std::array<uint64_t, std::size_t(MemoryCategory::Count)> memBytes{};
     bool hasQuality = false;
     Quality outside, inside; // vs triangle-only outside blend regions, vs SDF-only 256^3 inside

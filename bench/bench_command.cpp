@@ -208,7 +208,7 @@ private:
             r.renderFrame(makeDesc(m, o_, frameTime(o_, v, i)));
         }
         res.warmupSeconds = secondsSince(warm);
-        std::vector<double> ft, wall, tlas, bricks, trace, ibvh, prox, upd;
+        std::vector<double> ft, wall, tlas, bricks, trace, ibvh, prox, upd, slotted, regions, regionMs;
         for (uint32_t i = 0; i < o_.frames; ++i) {
             throwIfInterrupted();
             r.renderFrame(makeDesc(m, o_, frameTime(o_, v, int(i))));
@@ -222,6 +222,9 @@ private:
             ibvh.push_back(s.instanceBvhCpuMs);
             prox.push_back(s.proximityCpuMs);
             upd.push_back(double(s.bricksUpdated));
+            slotted.push_back(double(s.bricksSlotted));
+            regions.push_back(double(s.regions.regions));
+            regionMs.push_back(s.regions.cpuMs + s.regionBlasMs);
             res.bricksTotal = s.bricksTotal;
         }
         res.frames = o_.frames;
@@ -234,6 +237,9 @@ private:
         res.instanceBvhCpuMs = summarise(ibvh).avg;
         res.proximityCpuMs = summarise(prox).avg;
         res.bricksUpdatedAvg = summarise(upd).avg;
+        res.bricksSlottedAvg = summarise(slotted).avg;
+        res.regionsAvg = summarise(regions).avg;
+        res.regionCpuMs = summarise(regionMs).avg;
         // This renderer's allocations only: whatever the context held before it was created
         // (nothing, normally) is subtracted.
         const MemoryStats& now = r.memory();

@@ -27,10 +27,10 @@ const char* kBenchHelp =
     "  --warmup N           unmeasured frames first; lavapipe compiles shaders at the first\n"
     "                       dispatch (default 2, at least 1)\n"
     "  --size WxH           image size (default 960x540)\n"
-    "  --methods LIST       comma-separated: triangle, sdf-only, hybrid-a (selective scheme),\n"
-    "                       hybrid-a-thesis (the thesis's scheme), hybrid-b-full,\n"
-    "                       hybrid-b-incremental (default all; unimplemented ones are reported\n"
-    "                       as missing)\n"
+    "  --methods LIST       comma-separated: triangle, sdf-only, hybrid-a and hybrid-b (the\n"
+    "                       selective scheme: SDF work in blend regions only), hybrid-a-thesis,\n"
+    "                       hybrid-b-full (the thesis's schemes), hybrid-b-incremental (every\n"
+    "                       brick, refreshed when its inputs change) (default all)\n"
     "  --backend B          auto | rt | compute | all (all: both, one Vulkan context each)\n"
     "  --animated-only      only the animated variant\n"
     "  --static-only        only the static variant\n"
@@ -63,6 +63,8 @@ const std::vector<MethodInfo>& allMethods() {
          HybridScheme::Selective},
         {Method::HybridAThesis, "hybrid-a-thesis", "Hybrid-A thesis scheme", PipelineKind::HybridA,
          BrickUpdate::Incremental, HybridScheme::Thesis},
+        {Method::HybridB, "hybrid-b", "Hybrid-B", PipelineKind::HybridB, BrickUpdate::Incremental,
+         HybridScheme::Selective},
         {Method::HybridBFull, "hybrid-b-full", "Hybrid-B full", PipelineKind::HybridB, BrickUpdate::Full,
          HybridScheme::Thesis},
         {Method::HybridBIncremental, "hybrid-b-incremental", "Hybrid-B incremental", PipelineKind::HybridB,

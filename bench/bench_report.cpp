@@ -107,7 +107,7 @@ const char* kCsvHeader =
     "outside_pixels,outside_mae,outside_psnr_db,outside_differing,inside_pixels,inside_mae,inside_psnr_db,"
     "inside_differing,ratio_vs_sdf_only,thesis_avg_ms,thesis_fps,thesis_ratio_vs_sdf_only,thesis_mem_total_kb,"
     "exact_pixels,exact_hit_mismatch,exact_other_surface,exact_z_mae,exact_normal_deg,exact_mae,exact_psnr_db,"
-    "specks,speck_surface_pixels";
+    "specks,speck_surface_pixels,bricks_slotted_avg,regions_avg,region_cpu_ms";
 
 void writeCsv(const BenchReport& rep, const std::filesystem::path& file) {
     Results res(rep);
@@ -150,6 +150,7 @@ void writeCsv(const BenchReport& rep, const std::filesystem::path& file) {
         const bool sp = !r.missing && r.hasSpecks;
         row << "," << (r.missing ? kMissing : sp ? std::to_string(r.specks) : "");
         row << "," << (r.missing ? kMissing : sp ? std::to_string(r.speckSurfacePixels) : "");
+        for (double v : {r.bricksSlottedAvg, r.regionsAvg, r.regionCpuMs}) row << "," << (r.missing ? kMissing : fmt(v, 3));
         f << row.str() << "\n";
     }
     if (!f) throw Error("cannot write " + file.string());
@@ -198,7 +199,8 @@ void writeJson(const BenchReport& rep, const std::filesystem::path& file) {
         x["passes_ms"] = {{"tlas_build_gpu", r.tlasGpuMs}, {"brick_update_gpu", r.brickUpdateGpuMs},
                           {"trace_gpu", r.traceGpuMs}, {"instance_bvh_cpu", r.instanceBvhCpuMs},
                           {"proximity_cpu", r.proximityCpuMs}};
-        x["bricks"] = {{"updated_avg", r.bricksUpdatedAvg}, {"total", r.bricksTotal}};
+        x["bricks"] = {{"updated_avg", r.bricksUpdatedAvg}, {"total", r.bricksTotal}, {"slotted_avg", r.bricksSlottedAvg}};
+        x["blend_regions"] = {{"avg", r.regionsAvg}, {"cpu_ms", r.regionCpuMs}};
         json m;
         for (std::size_t c = 0; c < std::size_t(MemoryCategory::Count); ++c)
             m[toString(MemoryCategory(c))] = r.memBytes[c];
@@ -250,7 +252,7 @@ std::vector<TargetLine> evaluateTargets(const BenchReport& rep) {
             TargetLine t{d.backend, text, ""};
             const RunResult* a = res.find(d.backend, v, count, num);
             const RunResult* b = res.find(d.backend, v, count, den);
-            bool bMissing = num == Method::HybridBFull || num == Method::HybridBIncremental;
+            bool bMissing = num == Method::HybridB || num == Method::HybridBFull || num == Method::HybridBIncremental;
             if (!hasVariant(v)) t.verdict = std::string("not measurable: ") + toString(v) + " variant not run";
             else if (!a || !b) t.verdict = "not measurable: " + std::to_string(count) + " instances or a method not in this sweep";
             else if (a->missing || b->missing)
@@ -264,7 +266,7 @@ std::vector<TargetLine> evaluateTargets(const BenchReport& rep) {
             }
             out.push_back(t);
         };
-        for (Method hb : {Method::HybridBFull, Method::HybridBIncremental}) {
+        for (Method hb : {Method::HybridB, Method::HybridBFull, Method::HybridBIncremental}) {
             std::string n = info(hb).label;
             ratioTarget(n + " frame time <= 0.35 x SDF-only at 16 instances, animated", Variant::Animated, 16, hb,
                         Method::SdfOnly, 0.35);
@@ -277,9 +279,9 @@ std::vector<TargetLine> evaluateTargets(const BenchReport& rep) {
                     Method::HybridA, Method::SdfOnly, 0.50);
         ratioTarget("Hybrid-A frame time <= 2.5 x triangle-only at 64 instances, static", Variant::Static, 64,
                     Method::HybridA, Method::Triangle, 2.5);
-        ratioTarget("Hybrid-B incremental frame time <= 1.5 x triangle-only at 64 instances, static", Variant::Static, 64,
-                    Method::HybridBIncremental, Method::Triangle, 1.5);
-        for (Method hb : {Method::HybridBFull, Method::HybridBIncremental}) {
+        ratioTarget("Hybrid-B frame time <= 1.5 x triangle-only at 64 instances, static", Variant::Static, 64,
+                    Method::HybridB, Method::Triangle, 1.5);
+        for (Method hb : {Method::HybridB, Method::HybridBFull, Method::HybridBIncremental}) {
             TargetLine t{d.backend, std::string(info(hb).label) +
                                         " SDF data (initial + recalculated + brick buffers) <= 1/10 of SDF-only's at 64 instances", ""};
             Variant v = res.memoryVariant();
@@ -606,18 +608,25 @@ void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::file
                 }
             md << "\n### Per-pass breakdown (" << d.backend << ", " << toString(v) << "), average ms per frame\n\n";
             md << "| Instance Count | Method | TLAS build (GPU) | Brick update (GPU) | Trace (GPU) | Instance BVH (CPU) | "
-                  "Proximity BVH (CPU) | Bricks updated / total |\n|---|---|---|---|---|---|---|---|\n";
+                  "Proximity BVH (CPU) | Blend regions: count, search + BLAS (CPU) | Bricks updated / slotted / total "
+                  "|\n|---|---|---|---|---|---|---|---|---|\n";
             for (uint32_t c : o.counts)
                 for (Method m : o.methods) {
                     const RunResult* r = res.find(d.backend, v, c, m);
                     if (!r) continue;
                     md << "| " << c << " | " << info(m).label << " | ";
-                    if (r->missing) md << "missing | missing | missing | missing | missing | missing |\n";
+                    if (r->missing) md << "missing | missing | missing | missing | missing | missing | missing |\n";
                     else {
-                        bool hb = m == Method::HybridBFull || m == Method::HybridBIncremental;
+                        bool hb = m == Method::HybridB || m == Method::HybridBFull || m == Method::HybridBIncremental;
+                        bool selective = info(m).scheme == HybridScheme::Selective &&
+                                         (info(m).pipeline == PipelineKind::HybridA || info(m).pipeline == PipelineKind::HybridB);
                         md << fmt(r->tlasGpuMs, 3) << " | " << fmt(r->brickUpdateGpuMs, 3) << " | " << fmt(r->traceGpuMs, 3)
                            << " | " << fmt(r->instanceBvhCpuMs, 3) << " | " << fmt(r->proximityCpuMs, 3) << " | "
-                           << (hb ? fmt(r->bricksUpdatedAvg, 1) + " / " + std::to_string(r->bricksTotal) : "-") << " |\n";
+                           << (selective ? fmt(r->regionsAvg, 1) + ", " + fmt(r->regionCpuMs, 2) + " ms" : "-") << " | "
+                           << (hb ? fmt(r->bricksUpdatedAvg, 1) + " / " + fmt(r->bricksSlottedAvg, 1) + " / " +
+                                        std::to_string(r->bricksTotal)
+                                  : "-")
+                           << " |\n";
                     }
                 }
             md << "\n";

@@ -272,8 +272,20 @@ void mergeOverlapping(std::vector<MaskedBox>& boxes) {
 
 } // namespace
 
+bool BlendCells::overlaps(const Aabb& box) const {
+    if (n == 0 || box.empty()) return false;
+    glm::vec3 a = (box.lo - lo) / cell, b = (box.hi - lo) / cell;
+    auto clampIndex = [&](float v) { return uint32_t(std::clamp(std::floor(v), 0.0f, float(n - 1))); };
+    if (b.x < 0.0f || b.y < 0.0f || b.z < 0.0f || a.x >= float(n) || a.y >= float(n) || a.z >= float(n)) return false;
+    for (uint32_t z = clampIndex(a.z); z <= clampIndex(b.z); ++z)
+        for (uint32_t y = clampIndex(a.y); y <= clampIndex(b.y); ++y)
+            for (uint32_t x = clampIndex(a.x); x <= clampIndex(b.x); ++x)
+                if (kept[(size_t(z) * n + y) * n + x]) return true;
+    return false;
+}
+
 std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame, float band, uint32_t depth,
-                                                         BlendRegionStats* stats) const {
+                                                         BlendRegionStats* stats, std::vector<BlendCells>* cells) const {
     auto start = std::chrono::steady_clock::now();
     if (depth > kMaxDepth) throw Error("blend regions: octree depth " + std::to_string(depth) + " is above " +
                                        std::to_string(kMaxDepth));
@@ -289,6 +301,7 @@ std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame,
             if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL) lists[e] = gpu::gatherContributors(e);
     }
     CpuSdfData::Bind bind(data_);
+    if (cells) cells->assign(frame.entries.size(), BlendCells{});
     std::vector<gpu::GpuBlendRegion> regions;
     BlendRegionStats s;
     for (uint32_t e = 0; e < frame.entries.size(); ++e) {
@@ -316,6 +329,14 @@ std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame,
         search.visit(0, 0, 0, 0);
         s.cellsTested += search.tested;
         s.cellsKept += search.kept.size();
+        if (cells && !search.kept.empty()) {
+            BlendCells& c = (*cells)[e];
+            c.lo = root.lo;
+            c.cell = search.leafSize;
+            c.n = 1u << depth;
+            c.kept.assign(size_t(c.n) * c.n * c.n, 0);
+            for (const CellKey& k : search.kept) c.kept[(size_t(k.z) * c.n + k.y) * c.n + k.x] = 1;
+        }
         std::vector<MaskedBox> boxes;
         for (const auto& [lo, hi] : groupCells(search.kept)) {
             Aabb b;

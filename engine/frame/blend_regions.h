@@ -58,8 +58,9 @@ public:
     // tolerance). depth: octree levels below the padded box (4: cells of 1/16 of it; finer levels
     // cost 3-5x the CPU time per level and, measured on the bench grid, traced slower: more,
     // overlapping boxes).
+    // cells: when given, also the kept finest cells of each entry (indexed by entry).
     std::vector<gpu::GpuBlendRegion> find(const FrameData& frame, float band, uint32_t depth = kDefaultDepth,
-                                          BlendRegionStats* stats = nullptr) const;
+                                          BlendRegionStats* stats = nullptr, std::vector<BlendCells>* cells = nullptr) const;
 
     float lipschitz(uint32_t objectIndex) const { return lipschitz_.at(objectIndex); }
     const CpuSdfData& fields() const { return data_; }

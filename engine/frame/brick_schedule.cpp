@@ -42,8 +42,10 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     if (frame.entryInstance.size() != frame.entries.size()) throw Error("BrickScheduler: frame without entry instances");
     uint32_t op = frame.constants.blendOperator;
     float radius = frame.constants.blendRadius;
-    // A new mode starts from scratch; new blend parameters invalidate every value.
-    if (!haveMode_ || mode != mode_) reset();
+    // A new mode or scheme starts from scratch; new blend parameters invalidate every value.
+    const bool selective = (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) != 0;
+    if (!haveMode_ || mode != mode_ || selective != selective_) reset();
+    selective_ = selective;
     bool blendChanged = haveMode_ && (op != blendOp_ || radius != blendRadius_);
     // Base slots hold the one-contributor blend, which depends on the operator and radius too.
     if (blendChanged)
@@ -97,6 +99,15 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             for (uint32_t k = w.count; k < gpu::BRICK_MAX_CONTRIBUTORS; ++k) w.ids[k] = e;
             BrickState& bs = st.bricks[b];
             bool reached = w.count > 1;
+            // Selective scheme: only bricks that touch a kept cell of the instance's blend
+            // regions exist; the others are the instance's triangles, with no slot at all.
+            if (selective && !(reached && frame.blendCells.size() > e && frame.blendCells[e].overlaps(world))) {
+                if (bs.slot != kNoSlot) release(bs.slot);
+                bs.slot = kNoSlot;
+                bs.contributors.clear();
+                plan.slotTable.push_back(gpu::NO_BLEND_REGION);
+                continue;
+            }
             if (mode == BrickUpdate::Incremental && !reached) {
                 if (bs.slot != kNoSlot) release(bs.slot);
                 bs.slot = kNoSlot;

@@ -13,6 +13,10 @@
 // update would compute; a frame where nothing moved refreshes nothing.
 // Full update (the thesis's scheme, for comparison): every brick of every instance has its own
 // slot and is refreshed every frame.
+// Selective scheme (FRAME_FLAG_BLEND_BRICKS, the default): only bricks that touch a kept cell of
+// the instance's blend regions (FrameData::blendCells) have a slot and are refreshed (by either
+// update mode); every other brick has none (NO_BLEND_REGION in the slot table, no base slot) and
+// the trace skips it: there the instance is its triangles.
 #pragma once
 
 #include "frame/frame_setup.h"
@@ -66,6 +70,7 @@ private:
     uint32_t slotCount_ = 0;
     bool haveMode_ = false;
     BrickUpdate mode_ = BrickUpdate::Incremental;
+    bool selective_ = false; // the last frame's scheme (FRAME_FLAG_BLEND_BRICKS)
     uint32_t blendOp_ = 0;
     float blendRadius_ = -1.0f;
 };

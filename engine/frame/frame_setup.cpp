@@ -60,7 +60,8 @@ const char* toString(BrickUpdate mode) { return mode == BrickUpdate::Full ? "ful
 const char* toString(HybridScheme scheme) { return scheme == HybridScheme::Thesis ? "thesis" : "selective"; }
 
 bool usesBlendRegions(const FrameDesc& desc) {
-    return desc.pipeline == PipelineKind::HybridA && desc.scheme == HybridScheme::Selective;
+    return (desc.pipeline == PipelineKind::HybridA || desc.pipeline == PipelineKind::HybridB) &&
+           desc.scheme == HybridScheme::Selective;
 }
 
 bool isImplemented(PipelineKind) { return true; }
@@ -169,7 +170,18 @@ FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, cons
     auto t1 = std::chrono::steady_clock::now();
     frame.proximityMs = std::chrono::duration<double, std::milli>(t1 - t0).count();
     std::vector<uint32_t> slots; // instance-BVH primitive -> entry, or region | ENTRY_REGION_BIT
-    if (usesBlendRegions(desc)) {
+    if (usesBlendRegions(desc) && bricks) {
+        // Hybrid-B: the regions decide which bricks exist (a slot, a refresh); the bricks stay
+        // the procedural geometry, and the hybrid triangles are seen directly everywhere else.
+        if (!regions) throw Error("prepareFrame: the selective scheme needs the blend-region finder");
+        frame.regions = regions->find(frame, frame.constants.compositionLower, BlendRegionFinder::kDefaultDepth,
+                                      &frame.regionStats, &frame.blendCells);
+        frame.constants.flags |= gpu::FRAME_FLAG_BLEND_BRICKS;
+        if (!desc.brickSdfOnly) {
+            frame.constants.cullMask |= gpu::MASK_HYBRID_TRIANGLES;
+            frame.constants.shadowMask |= gpu::MASK_HYBRID_TRIANGLES;
+        }
+    } else if (usesBlendRegions(desc)) {
         if (!regions) throw Error("prepareFrame: the selective scheme needs the blend-region finder");
         frame.regions = regions->find(frame, frame.constants.compositionLower, BlendRegionFinder::kDefaultDepth,
                                       &frame.regionStats);

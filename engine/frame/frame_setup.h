@@ -37,6 +37,15 @@ struct BlendRegionStats {
     double cpuMs = 0.0;
 };
 
+// The finest octree cells kept for one entry by the region search, as a bitmap over the lattice
+// of its padded world box (Hybrid-B gives slots only to bricks that touch one).
+struct BlendCells {
+    glm::vec3 lo{0.0f}, cell{0.0f}; // lattice origin and cell size (world)
+    uint32_t n = 0;                 // cells per axis; 0: none kept
+    std::vector<uint8_t> kept;      // n^3, x fastest
+    bool overlaps(const Aabb& box) const;
+};
+
 class BlendRegionFinder;
 
 const char* toString(PassKind pass);
@@ -51,7 +60,7 @@ struct FrameDesc {
     PipelineKind pipeline = PipelineKind::Triangle;
     bool fineGrids = true; // SdfOnly: the 256^3 baseline grids; false: the coarse grids (a hybrid's sdf pass)
     BrickUpdate brickUpdate = BrickUpdate::Incremental; // HybridB only
-    HybridScheme scheme = HybridScheme::Selective;      // HybridA only (Hybrid-B: its thesis scheme for now)
+    HybridScheme scheme = HybridScheme::Selective;      // HybridA and HybridB
     bool brickSdfOnly = false; // HybridB: the brick-set SDF alone (its sdf pass), no triangles or composition
     std::optional<Camera> camera; // overrides the scene's camera (the demo's interactive camera)
 };
@@ -80,6 +89,7 @@ struct FrameData {
     // of the region boxes; procedural entries only carry fields and contributors.
     std::vector<gpu::GpuBlendRegion> regions;
     BlendRegionStats regionStats;
+    std::vector<BlendCells> blendCells; // selective Hybrid-B: per entry (empty for the others)
     double instanceBvhMs = 0.0;           // host time of the two builds, for the benchmark
     double proximityMs = 0.0;
 };

@@ -473,6 +473,7 @@ void Renderer::renderFrameImpl(const FrameDesc& desc) {
         BrickPlan plan = m.brickScheduler->plan(m.scene, frame, desc.brickUpdate, m.brickSlotLimit, m.brickSlotLimitName);
         m.stats.bricksUpdated = uint32_t(plan.work.size());
         m.stats.bricksTotal = plan.bricksTotal;
+        m.stats.bricksSlotted = plan.ownSlots;
         m.uploadBrickPlan(std::move(plan));
     }
     m.stats.regions = frame.regionStats;

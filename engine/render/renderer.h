@@ -26,6 +26,7 @@ struct FrameStats {
     double frameCpuMs = 0.0;        // wall-clock of the whole frame, upload to readback excluded
     uint32_t bricksUpdated = 0;     // Hybrid-B: bricks refreshed this frame
     uint32_t bricksTotal = 0;       // Hybrid-B: bricks of all instances
+    uint32_t bricksSlotted = 0;     // Hybrid-B: bricks with a slot of their own (base slots excluded)
     BlendRegionStats regions;       // selective scheme: the blend regions of the frame
     double regionBlasMs = 0.0;      // selective scheme, rt: wall clock of the region BLAS build
 };

@@ -192,6 +192,8 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
     GpuBrickObject bo = fetchBrickObject(inst.objectIndex);
     GpuBrick b = fetchBrick(brick);
     uint slot = brickSlotOf(inst, bo, brick);
+    // Selective scheme: a brick outside the blend regions has no slot; the triangles are there.
+    if ((fc.flags & FRAME_FLAG_BLEND_BRICKS) != 0u && slot == NO_BLEND_REGION) return false;
     uint activeWord = fetchBrickActive(slot);
     bool isActive = (activeWord & BRICK_ACTIVE_BIT) != 0u;
     bool holdsTriangles = (b.flags & BRICK_FLAG_TRIANGLES) != 0u;

@@ -352,7 +352,7 @@ SHARED_INLINE bool traceInstanceLeaf(IN(Ray) worldRay, IN(BvhNode) leaf, float t
         GpuInstance instance = fetchInstance(instanceIndex);
         uint mask = region != NO_BLEND_REGION ? MASK_BLEND_REGION : instance.mask;
         if ((mask & cullMask) == 0u) continue;
-        bool h = (mask & (MASK_HYBRID_PROCEDURAL | MASK_BLEND_REGION)) != 0u
+        bool h = region != NO_BLEND_REGION || (mask & MASK_HYBRID_PROCEDURAL) != 0u
                      ? traceProceduralEntry(worldRay, instanceIndex, region, tMin, hit)
                      : traceMeshEntry(worldRay, instanceIndex, instance, tMin, anyHit, hit);
         found = found || h;

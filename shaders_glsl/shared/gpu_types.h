@@ -16,9 +16,11 @@ SHARED_CONST uint MASK_BLEND_REGION = 0x08u;
 
 // FrameConstants::flags.
 SHARED_CONST uint FRAME_FLAG_FINE_GRID = 1u;     // mesh fields sample the fine grid (SDF-only baseline)
-SHARED_CONST uint FRAME_FLAG_BLEND_REGIONS = 2u; // selective scheme: procedural hits are blend regions
+SHARED_CONST uint FRAME_FLAG_BLEND_REGIONS = 2u; // selective Hybrid-A: procedural hits are blend regions
+SHARED_CONST uint FRAME_FLAG_BLEND_BRICKS = 4u;  // selective Hybrid-B: bricks without a slot are not there
 
 // An instance-BVH leaf slot with this bit set holds blend region (slot & ~bit), not an entry.
+// A brick slot-table value of NO_BLEND_REGION: the brick is outside every blend region.
 SHARED_CONST uint ENTRY_REGION_BIT = 0x80000000u;
 SHARED_CONST uint NO_BLEND_REGION = 0xFFFFFFFFu;
 

@@ -3,16 +3,21 @@
 #pragma once
 
 #include "accel/cpu_scene_bvh.h"
+#include "frame/blend_regions.h"
 #include "frame/brick_schedule.h"
 #include "frame/sdf_scene.h"
 #include "sdf/cpu_sdf_data.h"
+
+#include <memory>
 
 namespace meldrt::test {
 
 inline BrickPlan runCpuBrickFrame(const Scene& scene, const SdfSceneData& fields, const BrickSetData& set,
                                   BrickScheduler& scheduler, CpuBrickData& data, const FrameDesc& desc,
                                   FrameData* frameOut = nullptr) {
-    FrameData frame = prepareFrame(scene, buildGeometryBuffers(scene.meshes), desc, &set.objectBounds);
+    std::unique_ptr<BlendRegionFinder> finder;
+    if (usesBlendRegions(desc)) finder = std::make_unique<BlendRegionFinder>(fields.objects, fields.gridValues);
+    FrameData frame = prepareFrame(scene, buildGeometryBuffers(scene.meshes), desc, &set.objectBounds, finder.get());
     BrickPlan plan = scheduler.plan(scene, frame, desc.brickUpdate);
     CpuTraceScene trace = CpuTraceScene::fromBuffers(buildGeometryBuffers(scene.meshes), frame.entries, frame.entryBvh);
     CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};

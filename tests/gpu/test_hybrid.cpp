@@ -119,3 +119,46 @@ TEST_CASE("Hybrid-B and Hybrid-A composites agree on the default scene", "[gpu][
         requireSimilar(render(backend, scene, PipelineKind::HybridB), render(backend, scene, PipelineKind::HybridA),
                        std::string("default-hybrid-b-vs-a-") + toString(backend), tol);
 }
+
+// The selective scheme (blend regions, the triangle floor; Hybrid-B: bricks only in the regions)
+// against the thesis's (the whole padded box per instance; every brick): the same composite within 1e-3 per colour channel on >= 99.8 % of
+// pixels, hit for hit, on both backends (issue 11; the region finder's own guarantee is tested in
+// test_blend_regions.cpp).
+TEST_CASE("the selective composites equal the thesis scheme's", "[gpu][hybrid][regions]") {
+    std::string name = GENERATE("default", "hybrid_bridge", "bridge_shadow");
+    PipelineKind pipeline = GENERATE(PipelineKind::HybridA, PipelineKind::HybridB);
+    Scene scene = name == "default" ? loadScene(sourceDir() / "scenes/default.json") : loadTestScene(name);
+    if (name == "default") {
+        scene.render.width = 256;
+        scene.render.height = 144;
+    }
+    for (BackendKind backend : testBackends()) {
+        Context ctx({backend, true});
+        Renderer renderer(ctx, scene);
+        FrameDesc desc{scene.render.width, scene.render.height, 0.0f, pipeline};
+        desc.scheme = HybridScheme::Thesis;
+        AovImage thesis = renderer.render(desc);
+        desc.scheme = HybridScheme::Selective;
+        AovImage selective = renderer.render(desc);
+        const FrameStats& stats = renderer.lastStats();
+        CHECK(ctx.validationMessageCount() == 0);
+        size_t within = 0, hitMismatch = 0;
+        for (size_t i = 0; i < thesis.pixels.size(); ++i) {
+            const gpu::PixelAov &a = thesis.pixels[i], &b = selective.pixels[i];
+            glm::vec3 d = glm::abs(glm::vec3(a.color) - glm::vec3(b.color));
+            bool hit = std::isfinite(a.depth) == std::isfinite(b.depth);
+            hitMismatch += hit ? 0 : 1;
+            within += hit && std::max(d.x, std::max(d.y, d.z)) <= 1e-3f ? 1 : 0;
+        }
+        double fraction = double(within) / double(thesis.pixels.size());
+        INFO(name << " " << toString(pipeline) << " on " << toString(backend) << ": " << within << " of " << thesis.pixels.size() << " within 1e-3 ("
+                  << fraction * 100.0 << " %), " << hitMismatch << " hit/miss mismatches; " << stats.regions.regions
+                  << " regions for " << stats.regions.entriesBlending << " blending entries");
+        if (fraction < 1.0)
+            writeDiffPng(outputDir() / (name + "-" + toString(pipeline) + "-selective-vs-thesis-" + toString(backend) + "-diff.png"),
+                         selective, thesis);
+        CHECK(stats.regions.regions >= 2);
+        CHECK(fraction >= 0.998);
+        CHECK(hitMismatch <= thesis.pixels.size() / 1000);
+    }
+}

@@ -35,9 +35,12 @@ Scene animatedScene() {
 
 const std::vector<float> kTimes{0.0f, 0.7f, 0.7f, 1.9f, 3.1f};
 
-FrameDesc frameAt(const Scene& scene, float t, BrickUpdate mode) {
+// The thesis's scheme unless asked: every brick has a slot (the selective scheme gives slots to
+// blend-region bricks only).
+FrameDesc frameAt(const Scene& scene, float t, BrickUpdate mode, HybridScheme scheme = HybridScheme::Thesis) {
     FrameDesc desc{scene.render.width, scene.render.height, t, PipelineKind::HybridB};
     desc.brickUpdate = mode;
+    desc.scheme = scheme;
     return desc;
 }
 
@@ -51,10 +54,11 @@ std::vector<glm::vec4> slotTexels(const std::vector<glm::vec4>& texels, uint32_t
 TEST_CASE("the GPU brick update equals the C++ update on every texel", "[gpu][hybrid-b]") {
     Scene scene = animatedScene();
     BrickUpdate mode = GENERATE(BrickUpdate::Incremental, BrickUpdate::Full);
+    HybridScheme scheme = GENERATE(HybridScheme::Thesis, HybridScheme::Selective);
     for (BackendKind backend : testBackends()) {
         Context ctx({backend, true});
         Renderer renderer(ctx, scene);
-        for (float t : kTimes) renderer.renderFrame(frameAt(scene, t, mode));
+        for (float t : kTimes) renderer.renderFrame(frameAt(scene, t, mode, scheme));
         CHECK(ctx.validationMessageCount() == 0);
         BrickSnapshot gpuState = renderer.brickSnapshot();
 
@@ -64,14 +68,19 @@ TEST_CASE("the GPU brick update equals the C++ update on every texel", "[gpu][hy
         CpuBrickData cpu;
         cpu.set = gpuState.set;
         BrickPlan plan;
-        for (float t : kTimes) plan = runCpuBrickFrame(scene, fields, *gpuState.set, scheduler, cpu, frameAt(scene, t, mode));
+        for (float t : kTimes) plan = runCpuBrickFrame(scene, fields, *gpuState.set, scheduler, cpu, frameAt(scene, t, mode, scheme));
         // Same schedule (same code on the same inputs), so the slot tables match exactly.
         REQUIRE(gpuState.slots.size() >= plan.slotTable.size());
         for (size_t i = 0; i < plan.slotTable.size(); ++i) REQUIRE(gpuState.slots[i] == plan.slotTable[i]);
         float worstValue = 0.0f, worstNormal = 0.0f;
         uint32_t activeMismatch = 0, nearZero = 0, checkedSlots = 0;
         std::vector<bool> seen(plan.slotCount, false);
+        uint32_t noSlot = 0; // selective: bricks outside the blend regions
         for (uint32_t slot : plan.slotTable) {
+            if (slot == gpu::NO_BLEND_REGION) {
+                ++noSlot;
+                continue;
+            }
             if (seen[slot]) continue;
             seen[slot] = true;
             ++checkedSlots;
@@ -85,9 +94,11 @@ TEST_CASE("the GPU brick update equals the C++ update on every texel", "[gpu][hy
             // A sign may flip between GPU and CPU only for a texel within rounding of zero.
             if (gpuState.active[slot] != cpu.active[slot]) ++(ambiguous ? nearZero : activeMismatch);
         }
-        INFO(toString(backend) << " " << toString(mode) << ": " << checkedSlots << " slots, worst value diff "
-                               << worstValue << ", worst normal diff " << worstNormal);
-        CHECK(checkedSlots > 500);
+        INFO(toString(backend) << " " << toString(mode) << " " << toString(scheme) << ": " << checkedSlots
+                               << " slots, " << noSlot << " bricks without one, worst value diff " << worstValue
+                               << ", worst normal diff " << worstNormal);
+        CHECK(checkedSlots > (scheme == HybridScheme::Thesis ? 500u : 200u));
+        CHECK((noSlot > 0) == (scheme == HybridScheme::Selective));
         CHECK(worstValue <= 1e-5f); // object units (the coarse voxel is 1/64)
         CHECK(worstNormal <= 1e-3f);
         CHECK(activeMismatch == 0);

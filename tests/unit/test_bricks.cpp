@@ -48,6 +48,7 @@ FrameRun runFrames(const Scene& scene, const SdfSceneData& fields, const BrickSe
     for (float t : times) {
         FrameDesc desc{scene.render.width, scene.render.height, t, PipelineKind::HybridB};
         desc.brickUpdate = mode;
+        desc.scheme = HybridScheme::Thesis; // every brick: the scheduling of the thesis's scheme
         FrameData frame;
         BrickPlan plan = test::runCpuBrickFrame(scene, fields, set, scheduler, data, desc, &frame);
         run.refreshed.push_back(plan.work.size());
