@@ -8,6 +8,7 @@
 #include "cli/options.h"
 #include "core/error.h"
 #include "core/platform.h"
+#include "frame/blend_regions.h"
 #include "frame/exact_blend.h"
 #include "gpu/context.h"
 #include "io/image_checks.h"
@@ -273,7 +274,13 @@ private:
                     double ctorSeconds = secondsSince(start);
                     res = timeMethod(ctx, scene, m, v, r, before);
                     res.setupSeconds = ctorSeconds;
-                    images[mm] = r.render(makeDesc(m, o_, tq));
+                    FrameDesc qd = makeDesc(m, o_, tq);
+                    images[mm] = r.render(qd);
+                    if (m.scheme == HybridScheme::Selective && usesBlendRegions(qd)) {
+                        // Where this frame did SDF work: pixels whose primary ray crosses a region.
+                        res.hasRegionPixels = true;
+                        res.regionPixelShare = meldrt::regionPixelShare(images[mm], makeFrameConstants(scene, qd), r.lastRegions());
+                    }
                     std::fprintf(stderr, "frame %.2f ms (min %.2f, max %.2f), wall %.2f ms  [%.1f s: setup %.1f, warm-up %.1f]\n",
                                  res.frameMs.avg, res.frameMs.min, res.frameMs.max, res.wallMs.avg, secondsSince(start),
                                  res.setupSeconds, res.warmupSeconds);
@@ -344,7 +351,7 @@ private:
         if (o_.exactReference) addExact(scene, stem, tq, mask, images, rows);
     }
 
-    // The exact-distance reference, traced on the CPU for the blend region's pixels only.
+    // The exact-distance reference, traced on the CPU for the blend mask's pixels only.
     void addExact(const Scene& scene, const std::string& stem, float tq, const std::vector<uint8_t>& mask,
                   const std::map<Method, AovImage>& images, std::vector<RunResult>& rows) {
         throwIfInterrupted();

@@ -107,7 +107,7 @@ const char* kCsvHeader =
     "outside_pixels,outside_mae,outside_psnr_db,outside_differing,inside_pixels,inside_mae,inside_psnr_db,"
     "inside_differing,ratio_vs_sdf_only,thesis_avg_ms,thesis_fps,thesis_ratio_vs_sdf_only,thesis_mem_total_kb,"
     "exact_pixels,exact_hit_mismatch,exact_other_surface,exact_z_mae,exact_normal_deg,exact_mae,exact_psnr_db,"
-    "specks,speck_surface_pixels,bricks_slotted_avg,regions_avg,region_cpu_ms";
+    "specks,speck_surface_pixels,bricks_slotted_avg,regions_avg,region_cpu_ms,region_pixel_share";
 
 void writeCsv(const BenchReport& rep, const std::filesystem::path& file) {
     Results res(rep);
@@ -151,6 +151,7 @@ void writeCsv(const BenchReport& rep, const std::filesystem::path& file) {
         row << "," << (r.missing ? kMissing : sp ? std::to_string(r.specks) : "");
         row << "," << (r.missing ? kMissing : sp ? std::to_string(r.speckSurfacePixels) : "");
         for (double v : {r.bricksSlottedAvg, r.regionsAvg, r.regionCpuMs}) row << "," << (r.missing ? kMissing : fmt(v, 3));
+        row << "," << (r.missing ? kMissing : r.hasRegionPixels ? fmt(r.regionPixelShare, 4) : "");
         f << row.str() << "\n";
     }
     if (!f) throw Error("cannot write " + file.string());
@@ -201,6 +202,7 @@ void writeJson(const BenchReport& rep, const std::filesystem::path& file) {
                           {"proximity_cpu", r.proximityCpuMs}};
         x["bricks"] = {{"updated_avg", r.bricksUpdatedAvg}, {"total", r.bricksTotal}, {"slotted_avg", r.bricksSlottedAvg}};
         x["blend_regions"] = {{"avg", r.regionsAvg}, {"cpu_ms", r.regionCpuMs}};
+        if (r.hasRegionPixels) x["blend_regions"]["pixel_share"] = r.regionPixelShare;
         json m;
         for (std::size_t c = 0; c < std::size_t(MemoryCategory::Count); ++c)
             m[toString(MemoryCategory(c))] = r.memBytes[c];
@@ -519,18 +521,18 @@ PlotSet writePlots(const BenchReport& rep, const std::filesystem::path& dir) {
 
 // ---- REPORT.md ----
 
-// Each method inside the blend region against the exact-distance reference; nothing when the
+// Each method inside the blend mask against the exact-distance reference; nothing when the
 // run skipped it (--no-exact-reference).
 void writeExactTable(std::ostream& md, const Results& res, const BenchOptions& o, const std::string& backend, Variant v) {
     if (!o.exactReference) return;
     md << "### Blend region against exact distances (" << backend << ", " << toString(v) << ")\n\n"
        << "Reference: the blended field of exact mesh distances (closest points on each instance's triangle BVH, "
-          "signed by the generalized winding number; no grid), sphere traced on the CPU for the blend region's pixels "
+          "signed by the generalized winding number; no grid), sphere traced on the CPU for the blend mask's pixels "
           "(frame/exact_blend.h; images/<backend>_<variant>_<count>_exact_reference.png). Hit mismatch: pixels where "
           "exactly one of method and reference hits. Other surface: both hit, more than 2 coarse voxels (1/32) apart, "
           "i.e. one sees a bridge or thin part the other does not. Z: mean |Z - Z_ref| (world units; a coarse 64^3 "
           "voxel is 1/64 at the monkeys' scale 1) and normal: mean angle, over the remaining pixels, where both see "
-          "the same surface. Colour as above, over the whole blend region.\n\n"
+          "the same surface. Colour as above, over the whole blend mask.\n\n"
        << "| Instance Count | Method | Blend px | Hit mismatch | Other surface | Z MAE | Normal (deg) | Colour MAE | PSNR |\n"
           "|---|---|---|---|---|---|---|---|---|\n";
     for (uint32_t c : o.counts)
@@ -608,7 +610,7 @@ void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::file
                 }
             md << "\n### Per-pass breakdown (" << d.backend << ", " << toString(v) << "), average ms per frame\n\n";
             md << "| Instance Count | Method | TLAS build (GPU) | Brick update (GPU) | Trace (GPU) | Instance BVH (CPU) | "
-                  "Proximity BVH (CPU) | Blend regions: count, search + BLAS (CPU) | Bricks updated / slotted / total "
+                  "Proximity BVH (CPU) | Blend regions: count, search + BLAS (CPU), pixels crossing one | Bricks updated / slotted / total "
                   "|\n|---|---|---|---|---|---|---|---|---|\n";
             for (uint32_t c : o.counts)
                 for (Method m : o.methods) {
@@ -622,7 +624,10 @@ void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::file
                                          (info(m).pipeline == PipelineKind::HybridA || info(m).pipeline == PipelineKind::HybridB);
                         md << fmt(r->tlasGpuMs, 3) << " | " << fmt(r->brickUpdateGpuMs, 3) << " | " << fmt(r->traceGpuMs, 3)
                            << " | " << fmt(r->instanceBvhCpuMs, 3) << " | " << fmt(r->proximityCpuMs, 3) << " | "
-                           << (selective ? fmt(r->regionsAvg, 1) + ", " + fmt(r->regionCpuMs, 2) + " ms" : "-") << " | "
+                           << (selective ? fmt(r->regionsAvg, 1) + ", " + fmt(r->regionCpuMs, 2) + " ms" +
+                                               (r->hasRegionPixels ? ", " + fmt(100.0 * r->regionPixelShare, 1) + " % of pixels" : "")
+                                         : "-")
+                           << " | "
                            << (hb ? fmt(r->bricksUpdatedAvg, 1) + " / " + fmt(r->bricksSlottedAvg, 1) + " / " +
                                         std::to_string(r->bricksTotal)
                                   : "-")
@@ -669,11 +674,11 @@ void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::file
             md << "## Quality (" << d.backend << ", " << toString(v) << ")\n\n";
             md << "Composite colour (linear, clamped to [0,1], R/G/B) of each method at t = "
                << (v == Variant::Animated ? "0.5 s (closest approach)" : "0 s")
-               << " against references rendered in this run: the triangle-only image outside blend regions, the "
+               << " against references rendered in this run: the triangle-only image outside blend masks, the "
                   "SDF-only 256^3 image inside. Blend region = pixels where those two references disagree on hit/miss "
                   "or their depths differ by more than the composition's lower threshold (0.6 coarse voxels): where "
                   "blending moved the visible surface. Masks: masks/blend_<backend>_<variant>_<count>.png (white = "
-                  "blend region); images: images/. Differing = any channel off by more than 1/255. PSNR in dB, peak 1. "
+                  "blend mask); images: images/. Differing = any channel off by more than 1/255. PSNR in dB, peak 1. "
                   "Specks: isolated dark dots of 1-3 pixels on continuous surfaces (neighbours' Z within 1 %, normals "
                   "within 20 degrees) that neither the triangle-only nor the SDF-only frame has (io/image_checks.h; "
                   "images/<stem>_<method>_specks.png marks them), of the continuous-surface pixels judged.\n\n";

@@ -107,12 +107,12 @@ AovImage sourceMask(const AovImage& image) {
 void printStats(const std::string& name, const FrameStats& s) {
     std::fprintf(stderr,
                  "meldrt: %s: frame %.2f ms wall; GPU tlas %.2f, bricks %.2f, trace %.2f ms%s; CPU instance BVH %.3f, "
-                 "proximity BVH %.3f ms; bricks updated %u of %u; blend regions %u of %u entries blending "
-                 "(%llu cells tested, %.3f ms CPU)\n",
+                 "proximity BVH %.3f ms; bricks updated %u of %u (%u slotted); blend regions %u, %llu cells kept, for %u "
+                 "entries blending (%llu cells tested, %.3f ms CPU)\n",
                  name.c_str(), s.frameCpuMs, s.tlasBuildGpuMs, s.brickUpdateGpuMs, s.traceGpuMs,
                  s.gpuTimestamps ? "" : " (no timestamps)", s.instanceBvhCpuMs, s.proximityCpuMs, s.bricksUpdated,
-                 s.bricksTotal, s.regions.regions, s.regions.entriesBlending,
-                 (unsigned long long)s.regions.cellsTested, s.regions.cpuMs);
+                 s.bricksTotal, s.bricksSlotted, s.regions.regions, (unsigned long long)s.regions.cellsKept,
+                 s.regions.entriesBlending, (unsigned long long)s.regions.cellsTested, s.regions.cpuMs);
 }
 
 std::filesystem::path withSuffix(const std::filesystem::path& file, const std::string& suffix, const std::string& ext) {

@@ -8,6 +8,7 @@
 #include "demo/camera_control.h"
 #include "demo/demo_options.h"
 #include "demo/presenter.h"
+#include "frame/blend_regions.h"
 #include "io/png_io.h"
 #include "render/renderer.h"
 
@@ -124,7 +125,9 @@ struct History {
 };
 
 const PipelineKind kPipelines[] = {PipelineKind::Triangle, PipelineKind::SdfOnly, PipelineKind::HybridA, PipelineKind::HybridB};
-const PassView kPassViews[] = {PassView::Composite, PassView::Triangle, PassView::Sdf, PassView::Source};
+const PassView kPassViews[] = {PassView::Composite, PassView::Triangle, PassView::Sdf, PassView::Source,
+                               PassView::Regions};
+constexpr int kPassViewCount = int(sizeof(kPassViews) / sizeof(kPassViews[0]));
 
 class DemoApp {
 public:
@@ -295,6 +298,8 @@ private:
                 image = session_.renderer->render(desc);
             }
             if (pass_ == PassView::Source) applySourceMask(image);
+            if (pass_ == PassView::Regions)
+                tintBlendRegions(image, makeFrameConstants(scene_, desc), session_.renderer->lastRegions());
             std::vector<uint8_t> rgba = toRgba8(image, extent);
 
             bool last_frame = opt_.frames && presented_ + 1 == opt_.frames;
@@ -417,8 +422,8 @@ private:
         case GLFW_KEY_ESCAPE: glfwSetWindowShouldClose(window_, GLFW_TRUE); break;
         case GLFW_KEY_1: case GLFW_KEY_2: case GLFW_KEY_3: case GLFW_KEY_4: selectPipeline(kPipelines[key - GLFW_KEY_1]); break;
         case GLFW_KEY_TAB: {
-            int i = int(pass_) + ((mods & GLFW_MOD_SHIFT) ? 3 : 1);
-            pass_ = kPassViews[i % 4];
+            int i = int(pass_) + ((mods & GLFW_MOD_SHIFT) ? kPassViewCount - 1 : 1);
+            pass_ = kPassViews[i % kPassViewCount];
             setStatus(std::string("pass view: ") + toString(pass_));
             break;
         }

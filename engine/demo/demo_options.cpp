@@ -16,7 +16,7 @@ const char* const kDemoHelp =
     "Controls are listed in the overlay and in docs/demo.md.\n"
     "\n"
     "  --pipeline P           triangle | sdf-only | hybrid-a | hybrid-b (default: the scene's)\n"
-    "  --pass P               composite | triangle | sdf | source (default composite)\n"
+    "  --pass P               composite | triangle | sdf | source | regions (default composite)\n"
     "  --backend B            auto | rt | compute (default auto, as for 'meldrt render')\n"
     "  --size WxH             initial window size (default: the scene's render size)\n"
     "  --time SECONDS         start the animation at this time, paused\n"
@@ -38,6 +38,7 @@ const char* toString(PassView view) {
     case PassView::Triangle: return "triangle";
     case PassView::Sdf: return "sdf";
     case PassView::Source: return "source";
+    case PassView::Regions: return "regions";
     }
     return "?";
 }
@@ -49,7 +50,8 @@ PassView parsePass(const std::string& v) {
     if (v == "triangle") return PassView::Triangle;
     if (v == "sdf") return PassView::Sdf;
     if (v == "source") return PassView::Source;
-    throw UsageError("--pass: expected composite, triangle, sdf or source, got '" + v + "'");
+    if (v == "regions") return PassView::Regions;
+    throw UsageError("--pass: expected composite, triangle, sdf, source or regions, got '" + v + "'");
 }
 
 

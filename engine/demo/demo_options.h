@@ -12,7 +12,7 @@ namespace meldrt {
 
 // What the demo window shows: a pass of the current pipeline, or the composite's `source`
 // channel as a false-colour mask.
-enum class PassView { Composite, Triangle, Sdf, Source };
+enum class PassView { Composite, Triangle, Sdf, Source, Regions };
 
 const char* toString(PassView view);
 

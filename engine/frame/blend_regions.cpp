@@ -3,6 +3,7 @@
 #include "core/error.h"
 #include "shared/blend_regions.h"
 #include "shared/sdf_field.h"
+#include "shared/shading.h"
 
 #include <algorithm>
 #include <chrono>
@@ -272,6 +273,43 @@ void mergeOverlapping(std::vector<MaskedBox>& boxes) {
 
 } // namespace
 
+namespace {
+
+// 0: the pixel's primary ray crosses no region before its hit; 1: it does; 2: its hit lies in one.
+template <class F> void forEachRegionPixel(const AovImage& image, const gpu::FrameConstants& fc,
+                                           const std::vector<gpu::GpuBlendRegion>& regions, F&& f) {
+    for (uint32_t y = 0; y < image.height; ++y)
+        for (uint32_t x = 0; x < image.width; ++x) {
+            const gpu::PixelAov& px = image.at(x, y);
+            gpu::Ray ray = gpu::primaryRay(fc, glm::uvec2(x, y));
+            float tHit = std::isfinite(px.depth) ? px.depth : 1e30f;
+            int kind = 0;
+            for (const gpu::GpuBlendRegion& r : regions) {
+                float t0, t1;
+                if (!gpu::clipToBlendRegion(r, ray, 0.0f, tHit, t0, t1)) continue;
+                kind = std::max(kind, std::isfinite(px.depth) && t1 >= tHit * (1.0f - 1e-5f) ? 2 : 1);
+            }
+            f(x, y, kind);
+        }
+}
+
+} // namespace
+
+void tintBlendRegions(AovImage& image, const gpu::FrameConstants& fc, const std::vector<gpu::GpuBlendRegion>& regions) {
+    const glm::vec3 orange(1.0f, 0.45f, 0.05f);
+    forEachRegionPixel(image, fc, regions, [&](uint32_t x, uint32_t y, int kind) {
+        if (kind == 0) return;
+        gpu::PixelAov& px = image.at(x, y);
+        px.color = glm::vec4(glm::mix(glm::vec3(px.color), orange, kind == 2 ? 0.6f : 0.3f), px.color.w);
+    });
+}
+
+double regionPixelShare(const AovImage& image, const gpu::FrameConstants& fc, const std::vector<gpu::GpuBlendRegion>& regions) {
+    uint64_t crossing = 0;
+    forEachRegionPixel(image, fc, regions, [&](uint32_t, uint32_t, int kind) { crossing += kind != 0 ? 1 : 0; });
+    return image.pixels.empty() ? 0.0 : double(crossing) / double(image.pixels.size());
+}
+
 bool BlendCells::overlaps(const Aabb& box) const {
     if (n == 0 || box.empty()) return false;
     glm::vec3 a = (box.lo - lo) / cell, b = (box.hi - lo) / cell;
@@ -284,59 +322,47 @@ bool BlendCells::overlaps(const Aabb& box) const {
     return false;
 }
 
-std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame, float band, uint32_t depth,
-                                                         BlendRegionStats* stats, std::vector<BlendCells>* cells) const {
-    auto start = std::chrono::steady_clock::now();
+void BlendRegionFinder::findEntry(const FrameData& frame, uint32_t e, const gpu::ContributorList& list, float band,
+                                  uint32_t depth, BlendRegionStats& s, std::vector<gpu::GpuBlendRegion>* regions,
+                                  BlendCells* cells) const {
     if (depth > kMaxDepth) throw Error("blend regions: octree depth " + std::to_string(depth) + " is above " +
                                        std::to_string(kMaxDepth));
     if (frame.entryBounds.size() != frame.entries.size()) throw Error("blend regions: entry bounds do not match entries");
-    const uint32_t op = frame.constants.blendOperator;
-    const float radius = frame.constants.blendRadius;
-    // Contributor lists exactly as the shaders gather them.
-    std::vector<gpu::ContributorList> lists(frame.entries.size());
-    {
-        CpuSdfData proximity{{}, {}, frame.proximity, frame.entryBounds};
-        CpuSdfData::Bind bind(proximity);
-        for (uint32_t e = 0; e < frame.entries.size(); ++e)
-            if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL) lists[e] = gpu::gatherContributors(e);
-    }
+    if (cells) *cells = BlendCells{};
+    if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL || list.count < 2) return;
+    auto start = std::chrono::steady_clock::now();
     CpuSdfData::Bind bind(data_);
-    if (cells) cells->assign(frame.entries.size(), BlendCells{});
-    std::vector<gpu::GpuBlendRegion> regions;
-    BlendRegionStats s;
-    for (uint32_t e = 0; e < frame.entries.size(); ++e) {
-        if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL || lists[e].count < 2) continue;
-        ++s.entriesBlending;
-        std::vector<Contributor> contributors;
-        for (uint32_t k = 0; k < lists[e].count; ++k) {
-            const gpu::GpuInstance& inst = frame.entries[lists[e].ids[k]];
-            if (inst.objectIndex >= data_.objects.size()) throw Error("blend regions: entry without a scene object");
-            const gpu::GpuSdfObject& obj = data_.objects[inst.objectIndex];
-            contributors.push_back({inst, obj, obj.kind == gpu::SDF_KIND_GRID ? &blocks_[inst.objectIndex] : nullptr});
-        }
-        Aabb root;
-        root.lo = frame.entryBounds[e].lo;
-        root.hi = frame.entryBounds[e].hi;
-        if (root.empty()) continue;
-        Search search;
-        search.contributors = &contributors;
-        search.op = op;
-        search.radius = radius;
-        search.band = band;
-        search.depth = depth;
-        search.rootLo = root.lo;
-        search.leafSize = root.extent() / float(1u << depth);
-        search.visit(0, 0, 0, 0);
-        s.cellsTested += search.tested;
-        s.cellsKept += search.kept.size();
-        if (cells && !search.kept.empty()) {
-            BlendCells& c = (*cells)[e];
-            c.lo = root.lo;
-            c.cell = search.leafSize;
-            c.n = 1u << depth;
-            c.kept.assign(size_t(c.n) * c.n * c.n, 0);
-            for (const CellKey& k : search.kept) c.kept[(size_t(k.z) * c.n + k.y) * c.n + k.x] = 1;
-        }
+    ++s.entriesBlending;
+    std::vector<Contributor> contributors;
+    for (uint32_t k = 0; k < list.count; ++k) {
+        const gpu::GpuInstance& inst = frame.entries[list.ids[k]];
+        if (inst.objectIndex >= data_.objects.size()) throw Error("blend regions: entry without a scene object");
+        const gpu::GpuSdfObject& obj = data_.objects[inst.objectIndex];
+        contributors.push_back({inst, obj, obj.kind == gpu::SDF_KIND_GRID ? &blocks_[inst.objectIndex] : nullptr});
+    }
+    Aabb root;
+    root.lo = frame.entryBounds[e].lo;
+    root.hi = frame.entryBounds[e].hi;
+    if (root.empty()) return;
+    Search search;
+    search.contributors = &contributors;
+    search.op = frame.constants.blendOperator;
+    search.radius = frame.constants.blendRadius;
+    search.band = band;
+    search.depth = depth;
+    search.rootLo = root.lo;
+    search.leafSize = root.extent() / float(1u << depth);
+    search.visit(0, 0, 0, 0);
+    s.cellsTested += search.tested;
+    s.cellsKept += search.kept.size();
+    if (cells && !search.kept.empty()) {
+        cells->lo = root.lo;
+        cells->cell = search.leafSize;
+        cells->n = 1u << depth;
+        cells->kept.assign(size_t(cells->n) * cells->n * cells->n, 0);
+        for (const CellKey& k : search.kept) cells->kept[(size_t(k.z) * cells->n + k.y) * cells->n + k.x] = 1;
+    }
+    if (regions) {
         std::vector<MaskedBox> boxes;
         for (const auto& [lo, hi] : groupCells(search.kept)) {
             Aabb b;
@@ -353,13 +379,27 @@ std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame,
             r.lo = b.box.lo;
             r.hi = b.box.hi;
             r.entry = e;
-            for (uint32_t k = 0; k < lists[e].count; ++k)
-                if (b.mask & (1u << k)) r.ids[r.count++] = lists[e].ids[k];
+            for (uint32_t k = 0; k < list.count; ++k)
+                if (b.mask & (1u << k)) r.ids[r.count++] = list.ids[k];
             for (uint32_t k = r.count; k < gpu::MAX_BLEND_CONTRIBUTORS; ++k) r.ids[k] = e;
-            regions.push_back(r);
+            regions->push_back(r);
+            ++s.regions;
         }
     }
-    s.regions = uint32_t(regions.size());
+    s.cpuMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+
+std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame, float band, uint32_t depth,
+                                                         BlendRegionStats* stats) const {
+    auto start = std::chrono::steady_clock::now();
+    BlendRegionStats s;
+    std::vector<gpu::GpuBlendRegion> regions;
+    // Contributor lists exactly as the shaders gather them.
+    CpuSdfData proximity{{}, {}, frame.proximity, frame.entryBounds};
+    CpuSdfData::Bind bind(proximity);
+    for (uint32_t e = 0; e < frame.entries.size(); ++e)
+        if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL)
+            findEntry(frame, e, gpu::gatherContributors(e), band, depth, s, &regions, nullptr);
     s.cpuMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     if (stats) *stats = s;
     return regions;

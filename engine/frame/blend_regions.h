@@ -19,7 +19,9 @@
 #pragma once
 
 #include "frame/frame_setup.h"
+#include "io/aov_image.h"
 #include "sdf/cpu_sdf_data.h"
+#include "shared/proximity.h"
 
 #include <algorithm>
 #include <cstdint>
@@ -47,6 +49,14 @@ private:
     std::vector<float> values_;
 };
 
+// A view of where SDF work happens (the demo's "regions" pass): every pixel whose primary ray
+// (FrameConstants fc) crosses a blend region before its hit is tinted orange, more where the
+// hit itself lies in a region; the rest is left as rendered.
+void tintBlendRegions(AovImage& image, const gpu::FrameConstants& fc, const std::vector<gpu::GpuBlendRegion>& regions);
+
+// The fraction of the image's pixels whose primary ray crosses a blend region before its hit.
+double regionPixelShare(const AovImage& image, const gpu::FrameConstants& fc, const std::vector<gpu::GpuBlendRegion>& regions);
+
 class BlendRegionFinder {
 public:
     // objects and gridValues: the scene's SDF data (SdfSceneData); only the coarse grids are kept.
@@ -58,9 +68,15 @@ public:
     // tolerance). depth: octree levels below the padded box (4: cells of 1/16 of it; finer levels
     // cost 3-5x the CPU time per level and, measured on the bench grid, traced slower: more,
     // overlapping boxes).
-    // cells: when given, also the kept finest cells of each entry (indexed by entry).
     std::vector<gpu::GpuBlendRegion> find(const FrameData& frame, float band, uint32_t depth = kDefaultDepth,
-                                          BlendRegionStats* stats = nullptr, std::vector<BlendCells>* cells = nullptr) const;
+                                          BlendRegionStats* stats = nullptr) const;
+
+    // One entry's search, with its contributor list (gatherContributors(e)): appends its regions
+    // to `regions` and/or fills `cells` with its kept finest cells (either may be null), and
+    // adds to the statistics. Hybrid-B's scheduler calls it entry by entry, so that a scene
+    // over the slot budget stops at the first instance past it.
+    void findEntry(const FrameData& frame, uint32_t entry, const gpu::ContributorList& list, float band, uint32_t depth,
+                   BlendRegionStats& stats, std::vector<gpu::GpuBlendRegion>* regions, BlendCells* cells) const;
 
     float lipschitz(uint32_t objectIndex) const { return lipschitz_.at(objectIndex); }
     const CpuSdfData& fields() const { return data_; }

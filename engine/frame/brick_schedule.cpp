@@ -1,6 +1,7 @@
 #include "frame/brick_schedule.h"
 
 #include "core/error.h"
+#include "frame/blend_regions.h"
 #include "frame/resource_budget.h"
 #include "sdf/cpu_sdf_data.h"
 #include "shared/brick_layout.h"
@@ -38,14 +39,23 @@ void BrickScheduler::reset() {
 }
 
 BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate mode, uint64_t slotLimit,
-                               const std::string& limitName) {
+                               const std::string& limitName, const BlendRegionFinder* regions) {
     if (frame.entryInstance.size() != frame.entries.size()) throw Error("BrickScheduler: frame without entry instances");
     uint32_t op = frame.constants.blendOperator;
     float radius = frame.constants.blendRadius;
     // A new mode or scheme starts from scratch; new blend parameters invalidate every value.
     const bool selective = (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) != 0;
     if (!haveMode_ || mode != mode_ || selective != selective_) reset();
+    // Storage follows the regions down: when at most a quarter of the slots were in use last
+    // frame, start over compactly (every slot in use is then refreshed this frame, and the
+    // caller may shrink its buffers to plan.slotCount: plan.compacted).
+    bool compacted = false;
+    if (haveMode_ && slotCount_ >= kCompactMinSlots && (slotCount_ - uint32_t(freeSlots_.size())) * 4 <= slotCount_) {
+        reset();
+        compacted = true;
+    }
     selective_ = selective;
+    if (selective && !regions) throw Error("BrickScheduler: the selective scheme needs the blend-region finder");
     bool blendChanged = haveMode_ && (op != blendOp_ || radius != blendRadius_);
     // Base slots hold the one-contributor blend, which depends on the operator and radius too.
     if (blendChanged)
@@ -63,6 +73,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     CpuSdfData::Bind bind(proximity);
 
     BrickPlan plan;
+    plan.compacted = compacted;
     std::vector<bool> moved(scene.instances.size(), false);
     for (size_t e = 0; e < frame.entries.size(); ++e) {
         if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
@@ -79,6 +90,10 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
         entry.brickSlotOffset = uint32_t(plan.slotTable.size());
         plan.bricksTotal += bo.brickCount;
         gpu::ContributorList list = gpu::gatherContributors(e);
+        BlendCells cells;
+        if (selective)
+            regions->findEntry(frame, e, list, frame.constants.compositionLower, BlendRegionFinder::kDefaultDepth,
+                               plan.regionStats, nullptr, &cells);
         for (uint32_t b = 0; b < bo.brickCount; ++b) {
             const gpu::GpuBrick& brick = set_->bricks[bo.firstBrick + b];
             Aabb local;
@@ -101,7 +116,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             bool reached = w.count > 1;
             // Selective scheme: only bricks that touch a kept cell of the instance's blend
             // regions exist; the others are the instance's triangles, with no slot at all.
-            if (selective && !(reached && frame.blendCells.size() > e && frame.blendCells[e].overlaps(world))) {
+            if (selective && !(reached && cells.overlaps(world))) {
                 if (bs.slot != kNoSlot) release(bs.slot);
                 bs.slot = kNoSlot;
                 bs.contributors.clear();

@@ -14,7 +14,7 @@
 // Full update (the thesis's scheme, for comparison): every brick of every instance has its own
 // slot and is refreshed every frame.
 // Selective scheme (FRAME_FLAG_BLEND_BRICKS, the default): only bricks that touch a kept cell of
-// the instance's blend regions (FrameData::blendCells) have a slot and are refreshed (by either
+// the instance's blend regions (BlendRegionFinder::findEntry) have a slot and are refreshed (by either
 // update mode); every other brick has none (NO_BLEND_REGION in the slot table, no base slot) and
 // the trace skips it: there the instance is its triangles.
 #pragma once
@@ -34,18 +34,24 @@ struct BrickPlan {
     uint32_t slotCount = 0;                 // slots the texel/active buffers must hold
     uint32_t bricksTotal = 0;               // bricks of all hybrid instances this frame
     uint32_t ownSlots = 0;                  // slots in use that are not base slots
+    BlendRegionStats regionStats;           // selective frames: the region search of this plan
+    bool compacted = false;                 // slots were renumbered from 0: all in use are refreshed
 };
 
 class BrickScheduler {
 public:
+    static constexpr uint32_t kCompactMinSlots = 256; // below this, storage is not worth compacting
+
     explicit BrickScheduler(const BrickSetData& set) : set_(&set) {}
 
     // Plans one Hybrid-B frame and writes each procedural entry's brickSlotOffset.
     // slotLimit: the most slots the caller can store (its memory budget); past it plan() stops
     // at once with ResourceError instead of building states for every brick of every instance.
     // limitName says what sets the limit, for the message.
+    // regions: the blend-region finder, needed by selective frames (FRAME_FLAG_BLEND_BRICKS);
+    // their region statistics go to plan.regionStats.
     BrickPlan plan(const Scene& scene, FrameData& frame, BrickUpdate mode, uint64_t slotLimit = UINT64_MAX,
-                   const std::string& limitName = "the slot limit");
+                   const std::string& limitName = "the slot limit", const BlendRegionFinder* regions = nullptr);
 
 private:
     static constexpr uint32_t kNoSlot = 0xFFFFFFFFu;

@@ -89,7 +89,7 @@ AovImage renderReference(const Scene& scene, const FrameDesc& desc) {
     brickData.set = &brickSet;
     if (bricks) {
         BrickScheduler scheduler(brickSet);
-        plan = scheduler.plan(scene, frame, desc.brickUpdate); // writes the entries' slot offsets
+        plan = scheduler.plan(scene, frame, desc.brickUpdate, UINT64_MAX, "the slot limit", finder.get()); // writes the entries' slot offsets
     }
     CpuTraceScene trace = CpuTraceScene::fromBuffers(std::move(geometry), frame.entries, frame.entryBvh, frame.regions);
     CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};

@@ -171,11 +171,9 @@ FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, cons
     frame.proximityMs = std::chrono::duration<double, std::milli>(t1 - t0).count();
     std::vector<uint32_t> slots; // instance-BVH primitive -> entry, or region | ENTRY_REGION_BIT
     if (usesBlendRegions(desc) && bricks) {
-        // Hybrid-B: the regions decide which bricks exist (a slot, a refresh); the bricks stay
-        // the procedural geometry, and the hybrid triangles are seen directly everywhere else.
-        if (!regions) throw Error("prepareFrame: the selective scheme needs the blend-region finder");
-        frame.regions = regions->find(frame, frame.constants.compositionLower, BlendRegionFinder::kDefaultDepth,
-                                      &frame.regionStats, &frame.blendCells);
+        // Hybrid-B: the regions decide which bricks exist (a slot, a refresh: BrickScheduler
+        // searches them entry by entry); the bricks stay the procedural geometry, and the hybrid
+        // triangles are seen directly everywhere else.
         frame.constants.flags |= gpu::FRAME_FLAG_BLEND_BRICKS;
         if (!desc.brickSdfOnly) {
             frame.constants.cullMask |= gpu::MASK_HYBRID_TRIANGLES;

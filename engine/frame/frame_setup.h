@@ -38,7 +38,7 @@ struct BlendRegionStats {
 };
 
 // The finest octree cells kept for one entry by the region search, as a bitmap over the lattice
-// of its padded world box (Hybrid-B gives slots only to bricks that touch one).
+// of its padded world box (Hybrid-B's scheduler gives slots only to bricks that touch one).
 struct BlendCells {
     glm::vec3 lo{0.0f}, cell{0.0f}; // lattice origin and cell size (world)
     uint32_t n = 0;                 // cells per axis; 0: none kept
@@ -89,7 +89,6 @@ struct FrameData {
     // of the region boxes; procedural entries only carry fields and contributors.
     std::vector<gpu::GpuBlendRegion> regions;
     BlendRegionStats regionStats;
-    std::vector<BlendCells> blendCells; // selective Hybrid-B: per entry (empty for the others)
     double instanceBvhMs = 0.0;           // host time of the two builds, for the benchmark
     double proximityMs = 0.0;
 };

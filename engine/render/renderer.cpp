@@ -46,6 +46,7 @@ struct Renderer::Impl {
     // Selective scheme: the frame's blend regions and (rt) the world-space BLAS of their boxes.
     Buffer blendRegions;
     AccelerationStructure regionBlas;
+    std::vector<gpu::GpuBlendRegion> lastRegions; // for views of them (the demo)
 
     // Hybrid-B: brick set (built on first use), its scheduler and per-frame buffers.
     std::unique_ptr<BrickSetData> brickSet;
@@ -113,12 +114,17 @@ struct Renderer::Impl {
         SdfSceneData coarse = buildSdfSceneData(scene, {true, false}, defaultSdfCacheDir());
         brickSet = std::make_unique<BrickSetData>(buildBrickSet(scene, coarse.objects, coarse.gridValues));
         brickScheduler = std::make_unique<BrickScheduler>(*brickSet);
-        // Slots the device budget can hold, as one texel buffer no larger than maxBufferSize.
+        // Slots the device budget can hold, as one texel buffer no larger than maxBufferSize and
+        // below 2 GiB: llvmpipe addresses storage buffers with signed 32-bit offsets (a 2.9 GB
+        // texel buffer crashed its shaders), and other drivers' storage ranges stop at 2-4 GiB.
+        constexpr uint64_t kMaxTexelBufferBytes = (uint64_t(1) << 31) - 1;
         uint64_t slotBytes = uint64_t(gpu::BRICK_TEXELS) * sizeof(glm::vec4);
         uint64_t budget = ctx.deviceMemoryBudget() ? ctx.deviceMemoryBudget() : UINT64_MAX;
-        bool bufferLimited = ctx.maxBufferBytes() < budget;
-        brickSlotLimit = std::min<uint64_t>(budget, ctx.maxBufferBytes()) / slotBytes;
-        brickSlotLimitName = bufferLimited ? "the device's largest buffer (maxBufferSize " + formatBytes(ctx.maxBufferBytes()) + ")"
+        uint64_t bufferCap = std::min<uint64_t>(ctx.maxBufferBytes(), kMaxTexelBufferBytes);
+        bool bufferLimited = bufferCap < budget;
+        brickSlotLimit = std::min<uint64_t>(budget, bufferCap) / slotBytes;
+        brickSlotLimitName = bufferLimited ? "the largest texel buffer (" + formatBytes(bufferCap) +
+                                                 ": maxBufferSize, and 2 GiB for 32-bit storage offsets)"
                                            : "the device-memory budget (" + formatBytes(budget) + ")";
         brickSlots.reset(); // the placeholders give way to buffers tagged as brick data
         brickWork.reset();
@@ -148,6 +154,13 @@ struct Renderer::Impl {
 
     // Uploads a frame's brick plan; grows the slot storage keeping the values already there.
     void uploadBrickPlan(BrickPlan plan) {
+        // After a compaction every slot in use is rewritten this frame: storage may shrink to it.
+        bool shrink = plan.compacted && plan.slotCount * 2 < brickSlotCapacity;
+        if (shrink) {
+            brickTexels.reset();
+            brickActive.reset();
+            brickSlotCapacity = 0;
+        }
         if (plan.slotCount > brickSlotCapacity) {
             uint32_t capacity = std::max(plan.slotCount, brickSlotCapacity + brickSlotCapacity / 2);
             VkBufferUsageFlags usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
@@ -470,13 +483,16 @@ void Renderer::renderFrameImpl(const FrameDesc& desc) {
     m.stats = FrameStats{};
     m.brickWorkGroups[0] = m.brickWorkGroups[1] = 0;
     if (bricks) {
-        BrickPlan plan = m.brickScheduler->plan(m.scene, frame, desc.brickUpdate, m.brickSlotLimit, m.brickSlotLimitName);
+        BrickPlan plan = m.brickScheduler->plan(m.scene, frame, desc.brickUpdate, m.brickSlotLimit, m.brickSlotLimitName,
+                                                m.regionFinder.get());
+        frame.regionStats = plan.regionStats;
         m.stats.bricksUpdated = uint32_t(plan.work.size());
         m.stats.bricksTotal = plan.bricksTotal;
         m.stats.bricksSlotted = plan.ownSlots;
         m.uploadBrickPlan(std::move(plan));
     }
     m.stats.regions = frame.regionStats;
+    m.lastRegions = frame.regions;
     m.stats.instanceBvhCpuMs = frame.instanceBvhMs;
     m.stats.proximityCpuMs = frame.proximityMs;
     m.uploadFrame(frame);
@@ -508,6 +524,8 @@ AovImage Renderer::render(const FrameDesc& desc) {
 }
 
 const FrameStats& Renderer::lastStats() const { return impl_->stats; }
+
+const std::vector<gpu::GpuBlendRegion>& Renderer::lastRegions() const { return impl_->lastRegions; }
 
 BrickSnapshot Renderer::brickSnapshot() const {
     const Impl& m = *impl_;

@@ -62,6 +62,8 @@ public:
     AovImage readback() const;
 
     const FrameStats& lastStats() const;
+    // The blend regions of the last frame (selective scheme; empty otherwise).
+    const std::vector<gpu::GpuBlendRegion>& lastRegions() const;
     BrickSnapshot brickSnapshot() const;
     // Live GPU memory of this renderer's context by category (one renderer per context gives
     // that renderer's figures).

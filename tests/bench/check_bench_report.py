@@ -47,7 +47,7 @@ def check_report(folder, counts, variants):
                 "fps", "wall_ms_avg", "trace_gpu_ms", "brick_update_gpu_ms", "bricks_updated_avg",
                 "mem_sdf_initial_kb", "mem_brick_data_kb", "outside_mae", "inside_psnr_db", "thesis_avg_ms",
                 "exact_pixels", "exact_hit_mismatch", "exact_other_surface", "exact_z_mae", "exact_normal_deg", "exact_mae", "exact_psnr_db",
-                "specks", "speck_surface_pixels", "bricks_slotted_avg", "regions_avg", "region_cpu_ms"]:
+                "specks", "speck_surface_pixels", "bricks_slotted_avg", "regions_avg", "region_cpu_ms", "region_pixel_share"]:
         check(col in header, "CSV column %s missing" % col)
     keys = {(r["backend"], r["variant"], int(r["instances"]), r["method"]): r for r in rows}
     check(len(keys) == len(rows), "duplicate CSV rows")

@@ -18,7 +18,7 @@ inline BrickPlan runCpuBrickFrame(const Scene& scene, const SdfSceneData& fields
     std::unique_ptr<BlendRegionFinder> finder;
     if (usesBlendRegions(desc)) finder = std::make_unique<BlendRegionFinder>(fields.objects, fields.gridValues);
     FrameData frame = prepareFrame(scene, buildGeometryBuffers(scene.meshes), desc, &set.objectBounds, finder.get());
-    BrickPlan plan = scheduler.plan(scene, frame, desc.brickUpdate);
+    BrickPlan plan = scheduler.plan(scene, frame, desc.brickUpdate, UINT64_MAX, "the slot limit", finder.get());
     CpuTraceScene trace = CpuTraceScene::fromBuffers(buildGeometryBuffers(scene.meshes), frame.entries, frame.entryBvh);
     CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
     CpuTraceScene::Bind bt(trace);

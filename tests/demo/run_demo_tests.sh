@@ -91,6 +91,14 @@ else
 fi
 expect 0 "pass source" "$meldrt" demo "$scene" --pipeline hybrid-a --pass source --frames 2 --screenshot "$tmp/source.png" \
   --no-overlay --size $size
+# The blend-region view: the composite with the regions tinted, so it differs from the composite.
+expect 0 "pass regions" "$meldrt" demo "$scene" --pipeline hybrid-a --pass regions --frames 2 --screenshot "$tmp/regions.png" \
+  --no-overlay --size $size --time 1.5
+if "$compare" "$tmp/regions.png" "$tmp/demo_hybrid.png" "${tolerance[@]}" >/dev/null; then
+  fail "pass regions: the screenshot equals the plain composite (no region tinted)"
+else
+  passes=$((passes + 1)); echo "pass regions: tinted"
+fi
 
 # --- resized while rendering (and the surface-lost path once), overlay on, vsync off: clean exit,
 # final image at the final size ---
@@ -113,7 +121,7 @@ done
 # --- a pipeline over the device budget falls back to triangles instead of ending the demo ---
 expect 0 "over budget; back to triangle" env MELDRT_DEVICE_MEMORY_LIMIT_MB=24 "$meldrt" demo "$scene" --pipeline hybrid-b \
   --frames 5 --size $size --screenshot "$tmp/budget.png"
-grep -q "brick slots" <<<"$last_output" || fail "budget fallback: no budget message"
+grep -qE "brick slots|more than the device-memory budget" <<<"$last_output" || fail "budget fallback: no budget message"
 [ -s "$tmp/budget.png" ] || fail "budget fallback: no screenshot"
 
 # --- Ctrl-C: SIGINT ends the loop cleanly ---

@@ -153,11 +153,14 @@ TEST_CASE("the selective composites equal the thesis scheme's", "[gpu][hybrid][r
         double fraction = double(within) / double(thesis.pixels.size());
         INFO(name << " " << toString(pipeline) << " on " << toString(backend) << ": " << within << " of " << thesis.pixels.size() << " within 1e-3 ("
                   << fraction * 100.0 << " %), " << hitMismatch << " hit/miss mismatches; " << stats.regions.regions
-                  << " regions for " << stats.regions.entriesBlending << " blending entries");
+                  << " regions, " << stats.regions.cellsKept << " cells for " << stats.regions.entriesBlending
+                  << " blending entries; bricks slotted " << stats.bricksSlotted << " of " << stats.bricksTotal);
         if (fraction < 1.0)
             writeDiffPng(outputDir() / (name + "-" + toString(pipeline) + "-selective-vs-thesis-" + toString(backend) + "-diff.png"),
                          selective, thesis);
-        CHECK(stats.regions.regions >= 2);
+        CHECK(stats.regions.entriesBlending >= 2);
+        if (pipeline == PipelineKind::HybridA) CHECK(stats.regions.regions >= 2); // boxes (Hybrid-B: cells)
+        else CHECK(stats.bricksSlotted < stats.bricksTotal);                    // only region bricks
         CHECK(fraction >= 0.998);
         CHECK(hitMismatch <= thesis.pixels.size() / 1000);
     }

@@ -205,3 +205,50 @@ TEST_CASE("the active word says whether a brick's texels change sign", "[bricks]
     CHECK(active > 0);
     CHECK(active < run.values.size());
 }
+
+// The selective scheme slots only blend-region bricks; when the regions shrink, the storage
+// follows (a compaction renumbers the slots from 0 and refreshes every slot in use), and the
+// values read afterwards equal a fresh scheduler's.
+TEST_CASE("selective brick storage shrinks with the blend regions, and stays exact", "[bricks][regions]") {
+    Scene together = loadTestScene("scenes/default.json");
+    Scene apart = together;
+    for (size_t i = 0; i < apart.instances.size(); ++i) apart.instances[i].position.x += 3.0f * float(i);
+    SdfSceneData fields = coarseFields(together);
+    BrickSetData set = buildBrickSet(together, fields.objects, fields.gridValues);
+    BrickScheduler scheduler(set);
+    CpuBrickData data;
+    data.set = &set;
+    FrameDesc desc{together.render.width, together.render.height, 0.0f, PipelineKind::HybridB};
+    auto frameOf = [&](const Scene& s, BrickScheduler& sch, CpuBrickData& d, FrameData* f) {
+        return test::runCpuBrickFrame(s, fields, set, sch, d, desc, f);
+    };
+    BrickPlan first = frameOf(together, scheduler, data, nullptr);
+    INFO("slots together " << first.slotCount << ", bricks " << first.bricksTotal);
+    REQUIRE(first.slotCount >= BrickScheduler::kCompactMinSlots);
+    CHECK(first.ownSlots < first.bricksTotal); // only region bricks have slots
+    BrickPlan second = frameOf(apart, scheduler, data, nullptr);
+    CHECK(second.ownSlots == 0); // nothing blends: no brick exists
+    CHECK(!second.compacted);
+    BrickPlan third = frameOf(apart, scheduler, data, nullptr);
+    CHECK(third.compacted);
+    CHECK(third.slotCount <= 1);
+    // Together again, after the compaction: every (instance, brick) reads what a fresh scheduler computes.
+    FrameData frameA, frameB;
+    BrickPlan again = frameOf(together, scheduler, data, &frameA);
+    BrickScheduler fresh(set);
+    CpuBrickData freshData;
+    freshData.set = &set;
+    BrickPlan ref = frameOf(together, fresh, freshData, &frameB);
+    REQUIRE(again.slotTable.size() == ref.slotTable.size());
+    uint32_t compared = 0;
+    for (size_t k = 0; k < ref.slotTable.size(); ++k) {
+        bool none = ref.slotTable[k] == gpu::NO_BLEND_REGION;
+        REQUIRE((again.slotTable[k] == gpu::NO_BLEND_REGION) == none);
+        if (none) continue;
+        ++compared;
+        for (uint32_t t = 0; t < gpu::BRICK_TEXELS; ++t)
+            REQUIRE(data.texels[size_t(again.slotTable[k]) * gpu::BRICK_TEXELS + t] ==
+                    freshData.texels[size_t(ref.slotTable[k]) * gpu::BRICK_TEXELS + t]);
+    }
+    CHECK(compared == ref.ownSlots);
+}
