@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <exception>
+#include <thread>
 #include <cmath>
 #include <numeric>
 #include <unordered_map>
@@ -322,6 +324,11 @@ bool BlendCells::overlaps(const Aabb& box) const {
     return false;
 }
 
+bool BlendRegionFinder::EntryInputs::operator==(const EntryInputs& o) const {
+    return bounds.lo == o.bounds.lo && bounds.hi == o.bounds.hi && op == o.op && depth == o.depth && radius == o.radius &&
+           band == o.band && ids == o.ids && objects == o.objects && transforms == o.transforms;
+}
+
 void BlendRegionFinder::findEntry(const FrameData& frame, uint32_t e, const gpu::ContributorList& list, float band,
                                   uint32_t depth, BlendRegionStats& s, std::vector<gpu::GpuBlendRegion>* regions,
                                   BlendCells* cells) const {
@@ -331,8 +338,36 @@ void BlendRegionFinder::findEntry(const FrameData& frame, uint32_t e, const gpu:
     if (cells) *cells = BlendCells{};
     if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL || list.count < 2) return;
     auto start = std::chrono::steady_clock::now();
-    CpuSdfData::Bind bind(data_);
     ++s.entriesBlending;
+    EntryInputs in;
+    in.bounds = frame.entryBounds[e];
+    in.op = frame.constants.blendOperator;
+    in.depth = depth;
+    in.radius = frame.constants.blendRadius;
+    in.band = band;
+    for (uint32_t k = 0; k < list.count; ++k) {
+        const gpu::GpuInstance& inst = frame.entries[list.ids[k]];
+        in.ids.push_back(list.ids[k]);
+        in.objects.push_back(inst.objectIndex);
+        in.transforms.push_back(inst.worldFromObject);
+    }
+    if (e >= cache_.size()) cache_.resize(frame.entries.size());
+    EntryResult& result = cache_[e];
+    if (!(result.valid && result.inputs == in)) {
+        result = EntryResult{};
+        result.inputs = in;
+        search(frame, e, list, band, depth, s, result);
+        result.valid = true;
+    }
+    if (cells) *cells = result.cells;
+    if (regions) regions->insert(regions->end(), result.regions.begin(), result.regions.end());
+    s.regions += uint32_t(result.regions.size());
+    s.cpuMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+
+void BlendRegionFinder::search(const FrameData& frame, uint32_t e, const gpu::ContributorList& list, float band,
+                               uint32_t depth, BlendRegionStats& s, EntryResult& out) const {
+    CpuSdfData::Bind bind(data_);
     std::vector<Contributor> contributors;
     for (uint32_t k = 0; k < list.count; ++k) {
         const gpu::GpuInstance& inst = frame.entries[list.ids[k]];
@@ -355,51 +390,78 @@ void BlendRegionFinder::findEntry(const FrameData& frame, uint32_t e, const gpu:
     search.visit(0, 0, 0, 0);
     s.cellsTested += search.tested;
     s.cellsKept += search.kept.size();
-    if (cells && !search.kept.empty()) {
-        cells->lo = root.lo;
-        cells->cell = search.leafSize;
-        cells->n = 1u << depth;
-        cells->kept.assign(size_t(cells->n) * cells->n * cells->n, 0);
-        for (const CellKey& k : search.kept) cells->kept[(size_t(k.z) * cells->n + k.y) * cells->n + k.x] = 1;
+    if (!search.kept.empty()) {
+        out.cells.lo = root.lo;
+        out.cells.cell = search.leafSize;
+        out.cells.n = 1u << depth;
+        out.cells.kept.assign(size_t(out.cells.n) * out.cells.n * out.cells.n, 0);
+        for (const CellKey& k : search.kept) out.cells.kept[(size_t(k.z) * out.cells.n + k.y) * out.cells.n + k.x] = 1;
     }
-    if (regions) {
-        std::vector<MaskedBox> boxes;
-        for (const auto& [lo, hi] : groupCells(search.kept)) {
-            Aabb b;
-            b.lo = root.lo + search.leafSize * glm::vec3(float(lo.x), float(lo.y), float(lo.z));
-            b.hi = root.lo + search.leafSize * glm::vec3(float(hi.x + 1), float(hi.y + 1), float(hi.z + 1));
-            // Rounding of lo + size * i must not shave a kept cell: the root box bounds it anyway.
-            b.lo = glm::max(root.lo, b.lo - 1e-6f * glm::max(glm::vec3(1.0f), glm::abs(b.lo)));
-            b.hi = glm::min(root.hi, b.hi + 1e-6f * glm::max(glm::vec3(1.0f), glm::abs(b.hi)));
-            boxes.push_back({b, lo.mask});
-        }
-        mergeOverlapping(boxes);
-        for (const MaskedBox& b : boxes) {
-            gpu::GpuBlendRegion r{};
-            r.lo = b.box.lo;
-            r.hi = b.box.hi;
-            r.entry = e;
-            for (uint32_t k = 0; k < list.count; ++k)
-                if (b.mask & (1u << k)) r.ids[r.count++] = list.ids[k];
-            for (uint32_t k = r.count; k < gpu::MAX_BLEND_CONTRIBUTORS; ++k) r.ids[k] = e;
-            regions->push_back(r);
-            ++s.regions;
-        }
+    std::vector<MaskedBox> boxes;
+    for (const auto& [lo, hi] : groupCells(search.kept)) {
+        Aabb b;
+        b.lo = root.lo + search.leafSize * glm::vec3(float(lo.x), float(lo.y), float(lo.z));
+        b.hi = root.lo + search.leafSize * glm::vec3(float(hi.x + 1), float(hi.y + 1), float(hi.z + 1));
+        // Rounding of lo + size * i must not shave a kept cell: the root box bounds it anyway.
+        b.lo = glm::max(root.lo, b.lo - 1e-6f * glm::max(glm::vec3(1.0f), glm::abs(b.lo)));
+        b.hi = glm::min(root.hi, b.hi + 1e-6f * glm::max(glm::vec3(1.0f), glm::abs(b.hi)));
+        boxes.push_back({b, lo.mask});
     }
-    s.cpuMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    mergeOverlapping(boxes);
+    for (const MaskedBox& b : boxes) {
+        gpu::GpuBlendRegion r{};
+        r.lo = b.box.lo;
+        r.hi = b.box.hi;
+        r.entry = e;
+        for (uint32_t k = 0; k < list.count; ++k)
+            if (b.mask & (1u << k)) r.ids[r.count++] = list.ids[k];
+        for (uint32_t k = r.count; k < gpu::MAX_BLEND_CONTRIBUTORS; ++k) r.ids[k] = e;
+        out.regions.push_back(r);
+    }
 }
 
 std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame, float band, uint32_t depth,
                                                          BlendRegionStats* stats) const {
     auto start = std::chrono::steady_clock::now();
+    // Contributor lists exactly as the shaders gather them.
+    std::vector<gpu::ContributorList> lists(frame.entries.size());
+    {
+        CpuSdfData proximity{{}, {}, frame.proximity, frame.entryBounds};
+        CpuSdfData::Bind bind(proximity);
+        for (uint32_t e = 0; e < frame.entries.size(); ++e)
+            if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL) lists[e] = gpu::gatherContributors(e);
+    }
+    if (cache_.size() < frame.entries.size()) cache_.resize(frame.entries.size());
+    // Entries are independent: split them over the hardware threads, each writing its own
+    // entries' results (the cache was sized above, so no thread resizes it).
+    unsigned workers = std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
+    std::vector<std::vector<gpu::GpuBlendRegion>> perEntry(frame.entries.size());
+    std::vector<BlendRegionStats> perWorker(workers);
+    std::vector<std::exception_ptr> errors(workers);
+    auto work = [&](unsigned w) {
+        try {
+            for (uint32_t e = w; e < frame.entries.size(); e += workers)
+                if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL)
+                    findEntry(frame, e, lists[e], band, depth, perWorker[w], &perEntry[e], nullptr);
+        } catch (...) {
+            errors[w] = std::current_exception();
+        }
+    };
+    std::vector<std::thread> threads;
+    for (unsigned w = 1; w < workers; ++w) threads.emplace_back(work, w);
+    work(0);
+    for (auto& t : threads) t.join();
+    for (auto& err : errors)
+        if (err) std::rethrow_exception(err);
     BlendRegionStats s;
     std::vector<gpu::GpuBlendRegion> regions;
-    // Contributor lists exactly as the shaders gather them.
-    CpuSdfData proximity{{}, {}, frame.proximity, frame.entryBounds};
-    CpuSdfData::Bind bind(proximity);
-    for (uint32_t e = 0; e < frame.entries.size(); ++e)
-        if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL)
-            findEntry(frame, e, gpu::gatherContributors(e), band, depth, s, &regions, nullptr);
+    for (const BlendRegionStats& w : perWorker) {
+        s.entriesBlending += w.entriesBlending;
+        s.cellsTested += w.cellsTested;
+        s.cellsKept += w.cellsKept;
+    }
+    for (auto& r : perEntry) regions.insert(regions.end(), r.begin(), r.end());
+    s.regions = uint32_t(regions.size());
     s.cpuMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     if (stats) *stats = s;
     return regions;

@@ -63,7 +63,10 @@ public:
     BlendRegionFinder(const std::vector<gpu::GpuSdfObject>& objects, const std::vector<float>& gridValues);
 
     // The regions of every procedural entry of the frame (entries, entryBounds and proximity
-    // must be those of prepareFrame), in entry order. band: world half-width around the blended
+    // must be those of prepareFrame), in entry order. Entries are searched on all hardware
+    // threads, and an entry whose inputs (box, contributors and their transforms, blend) are
+    // those of the last call reuses its result, so a static scene searches once. Not for
+    // concurrent calls on one finder. band: world half-width around the blended
     // surface that the regions must hold (compositionLower: far more than the sphere tracer's
     // tolerance). depth: octree levels below the padded box (4: cells of 1/16 of it; finer levels
     // cost 3-5x the CPU time per level and, measured on the bench grid, traced slower: more,
@@ -85,9 +88,32 @@ public:
     static constexpr uint32_t kMaxDepth = 8;
 
 private:
+    // What one entry's search depends on: its box, its contributors (ids, objects, transforms)
+    // and the blend. An entry whose inputs are unchanged since the last frame (all of a static
+    // scene's) reuses its result.
+    struct EntryInputs {
+        gpu::GpuBox bounds{};
+        uint32_t op = 0, depth = 0;
+        float radius = 0.0f, band = 0.0f;
+        std::vector<uint32_t> ids, objects;
+        std::vector<glm::mat4> transforms;
+        bool operator==(const EntryInputs& o) const;
+    };
+    struct EntryResult {
+        bool valid = false;
+        EntryInputs inputs;
+        std::vector<gpu::GpuBlendRegion> regions;
+        BlendCells cells;
+        bool searched = false; // false: the entry does not blend (no search ran)
+    };
+
     CpuSdfData data_; // coarse grids only (fine resolutions cleared)
     std::vector<float> lipschitz_;
     std::vector<GridLipschitzBlocks> blocks_;
+    mutable std::vector<EntryResult> cache_; // per entry index; each written by one thread
+
+    void search(const FrameData& frame, uint32_t entry, const gpu::ContributorList& list, float band, uint32_t depth,
+                BlendRegionStats& stats, EntryResult& out) const;
 };
 
 } // namespace meldrt
