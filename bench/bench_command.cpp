@@ -276,7 +276,8 @@ private:
                     res.setupSeconds = ctorSeconds;
                     FrameDesc qd = makeDesc(m, o_, tq);
                     images[mm] = r.render(qd);
-                    if (m.scheme == HybridScheme::Selective && usesBlendRegions(qd)) {
+                    // Hybrid-A's regions are its traced boxes (Hybrid-B's pick bricks instead).
+                    if (m.scheme == HybridScheme::Selective && m.pipeline == PipelineKind::HybridA && usesBlendRegions(qd)) {
                         // Where this frame did SDF work: pixels whose primary ray crosses a region.
                         res.hasRegionPixels = true;
                         res.regionPixelShare = meldrt::regionPixelShare(images[mm], makeFrameConstants(scene, qd), r.lastRegions());

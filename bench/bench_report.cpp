@@ -295,8 +295,10 @@ std::vector<TargetLine> evaluateTargets(const BenchReport& rep) {
             else {
                 double ratio = double(sdfDataBytes(*a)) / double(sdfDataBytes(*b));
                 double limit = 1.0 / 10.0;
-                t.verdict = std::string(ratio <= limit ? "PASS" : "MISS") + " (measured 1/" + fmt(1.0 / ratio, 1) +
-                            " = " + fmt(ratio, 4) + " vs limit 0.02, margin " + fmt((limit - ratio) / limit * 100.0, 1) +
+                // As a fraction when below SDF-only's, as a multiple when above.
+                std::string measured = ratio < 1.0 ? "1/" + fmt(1.0 / ratio, 1) : fmt(ratio, 2) + "x";
+                t.verdict = std::string(ratio <= limit ? "PASS" : "MISS") + " (measured " + measured + " = " + fmt(ratio, 4) +
+                            " vs limit " + fmt(limit, 2) + ", margin " + fmt((limit - ratio) / limit * 100.0, 1) +
                             " %: " + fmt(kb(sdfDataBytes(*a)), 1) + " KB / " + fmt(kb(sdfDataBytes(*b)), 1) + " KB)";
             }
             out.push_back(t);

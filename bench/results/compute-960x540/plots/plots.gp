@@ -1,0 +1,49 @@
+set terminal pngcairo size 900,560 noenhanced
+set grid
+set key outside right
+set datafile missing 'NaN'
+set logscale x 2
+set xlabel 'instances'
+set output 'plots/fig16_frame_time_compute_animated.png'
+set ylabel 'frame time (ms)'
+set title "Frame time vs instances (compute, animated)"
+plot 'plots/frames_compute_animated.dat' using 1:2 with linespoints lw 2 title 'Triangle-only', 'plots/frames_compute_animated.dat' using 1:5 with linespoints lw 2 title 'SDF-only 256^3', 'plots/frames_compute_animated.dat' using 1:8 with linespoints lw 2 title 'Hybrid-A', 'plots/frames_compute_animated.dat' using 1:11 with linespoints lw 2 title 'Hybrid-A thesis scheme', 'plots/frames_compute_animated.dat' using 1:14 with linespoints lw 2 title 'Hybrid-B', 'plots/frames_compute_animated.dat' using 1:17 with linespoints lw 2 title 'Hybrid-B full', 'plots/frames_compute_animated.dat' using 1:20 with linespoints lw 2 title 'Hybrid-B incremental'
+set output 'plots/fig17_fps_compute_animated.png'
+set ylabel 'FPS'
+set title "FPS vs instances (compute, animated)"
+plot 'plots/frames_compute_animated.dat' using 1:3 with linespoints lw 2 title 'Triangle-only', 'plots/frames_compute_animated.dat' using 1:6 with linespoints lw 2 title 'SDF-only 256^3', 'plots/frames_compute_animated.dat' using 1:9 with linespoints lw 2 title 'Hybrid-A', 'plots/frames_compute_animated.dat' using 1:12 with linespoints lw 2 title 'Hybrid-A thesis scheme', 'plots/frames_compute_animated.dat' using 1:15 with linespoints lw 2 title 'Hybrid-B', 'plots/frames_compute_animated.dat' using 1:18 with linespoints lw 2 title 'Hybrid-B full', 'plots/frames_compute_animated.dat' using 1:21 with linespoints lw 2 title 'Hybrid-B incremental'
+set output 'plots/fig18_improvement_compute_animated.png'
+set ylabel '% frame time below SDF-only'
+set title "Improvement over SDF-only (compute, animated)"
+plot 'plots/frames_compute_animated.dat' using 1:4 with linespoints lw 2 title 'Triangle-only', 'plots/frames_compute_animated.dat' using 1:10 with linespoints lw 2 title 'Hybrid-A', 'plots/frames_compute_animated.dat' using 1:13 with linespoints lw 2 title 'Hybrid-A thesis scheme', 'plots/frames_compute_animated.dat' using 1:16 with linespoints lw 2 title 'Hybrid-B', 'plots/frames_compute_animated.dat' using 1:19 with linespoints lw 2 title 'Hybrid-B full', 'plots/frames_compute_animated.dat' using 1:22 with linespoints lw 2 title 'Hybrid-B incremental', 'plots/frames_compute_animated.dat' using 1:23 with linespoints dt 2 lw 2 title 'thesis Hybrid-A', 'plots/frames_compute_animated.dat' using 1:24 with linespoints dt 2 lw 2 title 'thesis Hybrid-B'
+set output 'plots/fig19_memory_total_compute.png'
+set logscale y 10
+set ylabel 'KB (thesis categories)'
+set title "Total memory (compute)"
+plot 'plots/memory_compute.dat' using 1:2 with linespoints lw 2 title 'Triangle-only', 'plots/memory_compute.dat' using 1:3 with linespoints lw 2 title 'SDF-only 256^3', 'plots/memory_compute.dat' using 1:4 with linespoints lw 2 title 'Hybrid-A', 'plots/memory_compute.dat' using 1:5 with linespoints lw 2 title 'Hybrid-A thesis scheme', 'plots/memory_compute.dat' using 1:6 with linespoints lw 2 title 'Hybrid-B', 'plots/memory_compute.dat' using 1:7 with linespoints lw 2 title 'Hybrid-B full', 'plots/memory_compute.dat' using 1:8 with linespoints lw 2 title 'Hybrid-B incremental', 'plots/memory_compute.dat' using 1:9 with linespoints dt 2 title 'thesis SDF-only', 'plots/memory_compute.dat' using 1:10 with linespoints dt 2 title 'thesis Hybrid-A', 'plots/memory_compute.dat' using 1:11 with linespoints dt 2 title 'thesis Hybrid-B'
+unset logscale y
+set output 'plots/fig20_memory_total_hybrids_compute.png'
+set ylabel 'KB (thesis categories)'
+set title "Total memory, hybrid pipelines (compute)"
+plot 'plots/memory_compute.dat' using 1:4 with linespoints lw 2 title 'Hybrid-A', 'plots/memory_compute.dat' using 1:5 with linespoints lw 2 title 'Hybrid-A thesis scheme', 'plots/memory_compute.dat' using 1:6 with linespoints lw 2 title 'Hybrid-B', 'plots/memory_compute.dat' using 1:7 with linespoints lw 2 title 'Hybrid-B full', 'plots/memory_compute.dat' using 1:8 with linespoints lw 2 title 'Hybrid-B incremental', 'plots/memory_compute.dat' using 1:10 with linespoints dt 2 title 'thesis Hybrid-A', 'plots/memory_compute.dat' using 1:11 with linespoints dt 2 title 'thesis Hybrid-B'
+set output 'plots/fig21_memory_breakdown_compute.png'
+unset logscale x
+set logscale y 10
+set yrange [0.1:*]
+set style data histograms
+set style histogram clustered
+set style fill solid 0.8
+set xlabel 'category'
+set ylabel 'KB'
+set xtics rotate by -20
+set title "Memory by category at 64 instances (compute)"
+plot 'plots/memory_breakdown_compute.dat' using 2:xtic(1) title columnheader, 'plots/memory_breakdown_compute.dat' using 3 title columnheader, 'plots/memory_breakdown_compute.dat' using 4 title columnheader, 'plots/memory_breakdown_compute.dat' using 5 title columnheader, 'plots/memory_breakdown_compute.dat' using 6 title columnheader, 'plots/memory_breakdown_compute.dat' using 7 title columnheader, 'plots/memory_breakdown_compute.dat' using 8 title columnheader
+set output 'plots/fig22_memory_breakdown_hybrids_compute.png'
+set title "Memory by category at 64 instances, hybrid pipelines (compute)"
+plot 'plots/memory_breakdown_compute.dat' using 4:xtic(1) title columnheader, 'plots/memory_breakdown_compute.dat' using 5 title columnheader, 'plots/memory_breakdown_compute.dat' using 6 title columnheader, 'plots/memory_breakdown_compute.dat' using 7 title columnheader, 'plots/memory_breakdown_compute.dat' using 8 title columnheader
+unset logscale y
+set yrange [*:*]
+unset style
+set xtics norotate
+set xlabel 'instances'
+set logscale x 2
