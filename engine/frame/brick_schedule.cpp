@@ -149,7 +149,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
         if (slotCount_ > slotLimit)
             throw ResourceError("", "instances",
                                 "Hybrid-B needs more than " + std::to_string(slotLimit) + " brick slots (" +
-                                    formatBytes(slotLimit * gpu::BRICK_TEXELS * sizeof(glm::vec4)) + " of texels) by instance " +
+                                    formatBytes(uint64_t(slotLimit) * gpu::BRICK_SLOT_WORDS * sizeof(uint32_t)) + " of slot storage) by instance " +
                                     std::to_string(i) + " of " + std::to_string(scene.instances.size()) +
                                     ", more than " + limitName + " holds");
     }
@@ -165,24 +165,20 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
 
 void runBrickWorkCpu(const gpu::FrameConstants& fc, const BrickPlan& plan, CpuBrickData& data) {
     data.slots = plan.slotTable;
-    data.texels.resize(size_t(plan.slotCount) * gpu::BRICK_TEXELS, glm::vec4(0.0f));
+    data.words.resize(size_t(plan.slotCount) * gpu::BRICK_SLOT_WORDS, 0u);
     data.active.resize(plan.slotCount, 0u);
-    std::vector<float> ring(gpu::BRICK_RING_POINTS);
+    std::vector<int> ring(gpu::BRICK_RING_POINTS);
     for (const gpu::GpuBrickWork& w : plan.work) {
-        for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i) ring[i] = gpu::brickUpdateDistance(fc, w, gpu::brickRingPoint(i));
-        auto at = [&](const glm::ivec3& r) { return ring[gpu::brickRingIndex(r)]; };
+        float invVoxel = 1.0f / gpu::fetchBrickObject(gpu::fetchInstance(w.entry).objectIndex).voxelSize;
+        for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i)
+            ring[i] = gpu::brickQuantize(gpu::brickUpdateDistance(fc, w, gpu::brickRingPoint(i)) * invVoxel);
+        for (uint32_t i = 0; i < gpu::BRICK_SLOT_WORDS; ++i)
+            data.words[size_t(w.slot) * gpu::BRICK_SLOT_WORDS + i] = gpu::brickPackPair(ring[2 * i], ring[2 * i + 1]);
         bool anyNegative = false, anyNonNegative = false;
         for (uint32_t z = 0; z < gpu::BRICK_TEXELS_PER_AXIS; ++z)
             for (uint32_t y = 0; y < gpu::BRICK_TEXELS_PER_AXIS; ++y)
-                for (uint32_t x = 0; x < gpu::BRICK_TEXELS_PER_AXIS; ++x) {
-                    glm::ivec3 r(x + 1, y + 1, z + 1);
-                    float v = at(r);
-                    glm::vec3 n = gpu::brickNormalFromDifferences(at(r - glm::ivec3(1, 0, 0)), at(r + glm::ivec3(1, 0, 0)),
-                                                                   at(r - glm::ivec3(0, 1, 0)), at(r + glm::ivec3(0, 1, 0)),
-                                                                   at(r - glm::ivec3(0, 0, 1)), at(r + glm::ivec3(0, 0, 1)));
-                    data.texels[gpu::brickTexelIndex(w.slot, x, y, z)] = glm::vec4(n, v);
-                    (v < 0.0f ? anyNegative : anyNonNegative) = true;
-                }
+                for (uint32_t x = 0; x < gpu::BRICK_TEXELS_PER_AXIS; ++x)
+                    (ring[gpu::brickRingIndex(glm::ivec3(x + 1, y + 1, z + 1))] < 0 ? anyNegative : anyNonNegative) = true;
         data.active[w.slot] = ((anyNegative && anyNonNegative) ? gpu::BRICK_ACTIVE_BIT : 0u) |
                               (w.count << gpu::BRICK_CONTRIBUTOR_SHIFT);
     }

@@ -82,7 +82,7 @@ private:
 };
 
 // The update pass on the CPU: runs every work item with the shared per-texel function and
-// writes texels and active words into `data` (grown to plan.slotCount). Needs the frame's
+// writes slot words and active words into `data` (grown to plan.slotCount). Needs the frame's
 // instances and SDF data bound (CpuSdfScene::Bind or equivalent) besides `data`'s brick set.
 void runBrickWorkCpu(const gpu::FrameConstants& fc, const BrickPlan& plan, CpuBrickData& data);
 

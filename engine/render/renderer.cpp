@@ -52,7 +52,7 @@ struct Renderer::Impl {
     std::unique_ptr<BrickSetData> brickSet;
     std::unique_ptr<BrickScheduler> brickScheduler;
     std::vector<AccelerationStructure> brickBlases; // per object (rt)
-    Buffer brickObjects, bricks, brickNodes, brickIndices, brickSlots, brickTexels, brickActive, brickWork;
+    Buffer brickObjects, bricks, brickNodes, brickIndices, brickSlots, brickWords, brickActive, brickWork;
     uint32_t brickSlotCapacity = 0;
     uint64_t brickSlotLimit = UINT64_MAX; // most slots the budget holds (set with the brick set)
     std::string brickSlotLimitName;       // what sets that limit, for the message
@@ -99,7 +99,7 @@ struct Renderer::Impl {
         brickNodes = makeStorageBuffer(ctx, std::vector<gpu::BvhNode>(1), MemoryCategory::Other);
         brickIndices = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
         brickSlots = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
-        brickTexels = makeStorageBuffer(ctx, std::vector<glm::vec4>(1), MemoryCategory::Other);
+        brickWords = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
         brickActive = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
         brickWork = makeStorageBuffer(ctx, std::vector<gpu::GpuBrickWork>(1), MemoryCategory::Other);
         blendRegions = makeStorageBuffer(ctx, std::vector<gpu::GpuBlendRegion>(1), MemoryCategory::Other);
@@ -114,16 +114,16 @@ struct Renderer::Impl {
         SdfSceneData coarse = buildSdfSceneData(scene, {true, false}, defaultSdfCacheDir());
         brickSet = std::make_unique<BrickSetData>(buildBrickSet(scene, coarse.objects, coarse.gridValues));
         brickScheduler = std::make_unique<BrickScheduler>(*brickSet);
-        // Slots the device budget can hold, as one texel buffer no larger than maxBufferSize and
+        // Slots the device budget can hold, as one slot buffer no larger than maxBufferSize and
         // below 2 GiB: llvmpipe addresses storage buffers with signed 32-bit offsets (a 2.9 GB
         // texel buffer crashed its shaders), and other drivers' storage ranges stop at 2-4 GiB.
         constexpr uint64_t kMaxTexelBufferBytes = (uint64_t(1) << 31) - 1;
-        uint64_t slotBytes = uint64_t(gpu::BRICK_TEXELS) * sizeof(glm::vec4);
+        uint64_t slotBytes = uint64_t(gpu::BRICK_SLOT_WORDS) * sizeof(uint32_t);
         uint64_t budget = ctx.deviceMemoryBudget() ? ctx.deviceMemoryBudget() : UINT64_MAX;
         uint64_t bufferCap = std::min<uint64_t>(ctx.maxBufferBytes(), kMaxTexelBufferBytes);
         bool bufferLimited = bufferCap < budget;
         brickSlotLimit = std::min<uint64_t>(budget, bufferCap) / slotBytes;
-        brickSlotLimitName = bufferLimited ? "the largest texel buffer (" + formatBytes(bufferCap) +
+        brickSlotLimitName = bufferLimited ? "the largest slot buffer (" + formatBytes(bufferCap) +
                                                  ": maxBufferSize, and 2 GiB for 32-bit storage offsets)"
                                            : "the device-memory budget (" + formatBytes(budget) + ")";
         brickSlots.reset(); // the placeholders give way to buffers tagged as brick data
@@ -157,21 +157,21 @@ struct Renderer::Impl {
         // After a compaction every slot in use is rewritten this frame: storage may shrink to it.
         bool shrink = plan.compacted && plan.slotCount * 2 < brickSlotCapacity;
         if (shrink) {
-            brickTexels.reset();
+            brickWords.reset();
             brickActive.reset();
             brickSlotCapacity = 0;
         }
         if (plan.slotCount > brickSlotCapacity) {
             uint32_t capacity = std::max(plan.slotCount, brickSlotCapacity + brickSlotCapacity / 2);
             VkBufferUsageFlags usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
-            Buffer texels(ctx, VkDeviceSize(capacity) * gpu::BRICK_TEXELS * sizeof(glm::vec4), usage,
-                          MemoryCategory::SdfRecalculated);
+            Buffer words(ctx, VkDeviceSize(capacity) * gpu::BRICK_SLOT_WORDS * sizeof(uint32_t), usage,
+                         MemoryCategory::SdfRecalculated);
             Buffer active(ctx, VkDeviceSize(capacity) * sizeof(uint32_t), usage, MemoryCategory::BrickData);
             ctx.submitAndWait([&](VkCommandBuffer cmd) {
                 vkCmdFillBuffer(cmd, active.handle(), 0, VK_WHOLE_SIZE, 0);
                 if (brickSlotCapacity > 0) {
-                    VkBufferCopy t{0, 0, VkDeviceSize(brickSlotCapacity) * gpu::BRICK_TEXELS * sizeof(glm::vec4)};
-                    vkCmdCopyBuffer(cmd, brickTexels.handle(), texels.handle(), 1, &t);
+                    VkBufferCopy t{0, 0, VkDeviceSize(brickSlotCapacity) * gpu::BRICK_SLOT_WORDS * sizeof(uint32_t)};
+                    vkCmdCopyBuffer(cmd, brickWords.handle(), words.handle(), 1, &t);
                     VkMemoryBarrier fill{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
                     fill.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
                     fill.dstAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
@@ -181,7 +181,7 @@ struct Renderer::Impl {
                     vkCmdCopyBuffer(cmd, brickActive.handle(), active.handle(), 1, &a);
                 }
             });
-            brickTexels = std::move(texels);
+            brickWords = std::move(words);
             brickActive = std::move(active);
             brickSlotCapacity = capacity;
         }
@@ -336,7 +336,7 @@ struct Renderer::Impl {
         buffers[gpu::BINDING_BRICK_OBJECTS] = &brickObjects;
         buffers[gpu::BINDING_BRICKS] = &bricks;
         buffers[gpu::BINDING_BRICK_SLOTS] = &brickSlots;
-        buffers[gpu::BINDING_BRICK_TEXELS] = &brickTexels;
+        buffers[gpu::BINDING_BRICK_TEXELS] = &brickWords;
         buffers[gpu::BINDING_BRICK_ACTIVE] = &brickActive;
         buffers[gpu::BINDING_BRICK_NODES] = &brickNodes;
         buffers[gpu::BINDING_BRICK_INDICES] = &brickIndices;
@@ -534,8 +534,8 @@ BrickSnapshot Renderer::brickSnapshot() const {
     out.set = m.brickSet.get();
     out.slots.resize(m.brickSlots.size() / sizeof(uint32_t));
     m.brickSlots.download(out.slots.data(), m.brickSlots.size());
-    out.texels.resize(size_t(m.brickSlotCapacity) * gpu::BRICK_TEXELS);
-    m.brickTexels.download(out.texels.data(), out.texels.size() * sizeof(glm::vec4));
+    out.words.resize(size_t(m.brickSlotCapacity) * gpu::BRICK_SLOT_WORDS);
+    m.brickWords.download(out.words.data(), out.words.size() * sizeof(uint32_t));
     out.active.resize(m.brickSlotCapacity);
     m.brickActive.download(out.active.data(), out.active.size() * sizeof(uint32_t));
     return out;

@@ -173,7 +173,7 @@ namespace meldrt::gpu {
 GpuBrickObject fetchBrickObject(uint i) { return at(boundBricks().set->objects, i, "brick object"); }
 GpuBrick fetchBrick(uint i) { return at(boundBricks().set->bricks, i, "brick"); }
 uint fetchBrickSlot(uint i) { return at(boundBricks().slots, i, "slot table"); }
-vec4 fetchBrickTexel(uint i) { return at(boundBricks().texels, i, "texel"); }
+uint fetchBrickWord(uint i) { return at(boundBricks().words, i, "slot word"); }
 uint fetchBrickActive(uint i) { return at(boundBricks().active, i, "active"); }
 BvhNode fetchBrickNode(uint i) { return at(boundBricks().set->nodes, i, "brick node"); }
 uint fetchBrickIndex(uint i) { return at(boundBricks().set->indices, i, "brick index"); }

@@ -6,12 +6,14 @@
 #include "gpu_types.h"
 #include "proximity.h"
 #include "sdf_field.h"
+#include "voxel_cubic.h"
 
 MELDRT_NAMESPACE_BEGIN
 
 #ifdef __cplusplus
 GpuBrickObject fetchBrickObject(uint objectIndex);
 GpuBrick fetchBrick(uint brick);
+uint fetchBrickWord(uint i); // word i of the slot storage (brick_trace.h)
 #endif
 
 // A DDA through 9^3 voxels visits at most 9 + 9 + 9 - 2 cells; the loop bound leaves a margin.
@@ -36,14 +38,32 @@ SHARED_INLINE uint brickTexelIndex(uint slot, uint x, uint y, uint z) {
 }
 
 // The update pass evaluates the blended distance on the brick's texels plus a one-texel ring
-// around them (12^3 lattice points), so every texel's normal is a central difference, the same
-// on both sides of a brick face. Ring point r (0..11 per axis) is lattice offset r - 1 from the
-// brick's first texel.
-SHARED_CONST uint BRICK_RING_PER_AXIS = 12u;
-SHARED_CONST uint BRICK_RING_POINTS = 1728u;
-
+// around them (BRICK_RING_POINTS lattice points, see gpu_types.h), so every texel's normal is a
+// central difference, the same on both sides of a brick face. Ring point r (0..11 per axis) is
+// lattice offset r - 1 from the brick's first texel; texel t is ring point t + 1.
 SHARED_INLINE uint brickRingIndex(IN(ivec3) r) {
     return (uint(r.z) * BRICK_RING_PER_AXIS + uint(r.y)) * BRICK_RING_PER_AXIS + uint(r.x);
+}
+
+// 16-bit fixed point of a distance in voxel units (round half up, exact in float on every
+// backend: no packSnorm2x16, whose rounding GLSL leaves to the implementation).
+SHARED_INLINE int brickQuantize(float voxels) {
+    float q = clamp(voxels, -BRICK_DISTANCE_RANGE, BRICK_DISTANCE_RANGE) * (32767.0f / BRICK_DISTANCE_RANGE);
+    return int(floor(q + 0.5f));
+}
+
+// Word of ring points 2i (low half) and 2i + 1 (high half).
+SHARED_INLINE uint brickPackPair(int lo, int hi) {
+    return (uint(lo) & 0xffffu) | (uint(hi) << 16u);
+}
+
+SHARED_INLINE float brickDequantize(int q) {
+    return float(q) * (BRICK_DISTANCE_RANGE / 32767.0f);
+}
+
+// The quantized value of one half of a slot word (upper 0: the low half).
+SHARED_INLINE int brickWordHalf(uint word, uint upper) {
+    return upper == 0u ? (int(word << 16u) >> 16) : (int(word) >> 16);
 }
 
 SHARED_INLINE ivec3 brickRingPoint(uint i) {
@@ -69,6 +89,52 @@ SHARED_INLINE float brickUpdateDistance(IN(FrameConstants) fc, IN(GpuBrickWork) 
 // Object-space unit normal from the six neighbours' distances (central differences).
 SHARED_INLINE vec3 brickNormalFromDifferences(float xm, float xp, float ym, float yp, float zm, float zp) {
     return sdfSafeNormalize(vec3(xp - xm, yp - ym, zp - zm), vec3(0.0f, 1.0f, 0.0f));
+}
+
+// Distance (voxel units) a slot stores at ring point r (brick_layout.h).
+SHARED_INLINE float brickRingDistance(uint slot, IN(ivec3) r) {
+    uint i = brickRingIndex(r);
+    return brickDequantize(brickWordHalf(fetchBrickWord(slot * BRICK_SLOT_WORDS + (i >> 1u)), i & 1u));
+}
+
+// Distance (voxel units) of texel corner k of voxel `cell`: (x + (k & 1), y + (k >> 1 & 1),
+// z + (k >> 2)), voxel_cubic.h's order.
+SHARED_INLINE float brickCornerDistance(uint slot, IN(uvec3) cell, uint k) {
+    ivec3 t = ivec3(cell) + ivec3(int(k & 1u), int((k >> 1u) & 1u), int(k >> 2u));
+    return brickRingDistance(slot, t + ivec3(1));
+}
+
+// The 8 corner distances of voxel `cell` of a slot, in voxel units, in voxel_cubic.h's order.
+// Straight-line reads: this runs at every DDA step (a loop here cost run time, not compile time).
+SHARED_INLINE void brickVoxelCorners(uint slot, IN(uvec3) cell, OUT(vec4) lo, OUT(vec4) hi) {
+    lo = vec4(brickCornerDistance(slot, cell, 0u), brickCornerDistance(slot, cell, 1u), brickCornerDistance(slot, cell, 2u),
+              brickCornerDistance(slot, cell, 3u));
+    hi = vec4(brickCornerDistance(slot, cell, 4u), brickCornerDistance(slot, cell, 5u), brickCornerDistance(slot, cell, 6u),
+              brickCornerDistance(slot, cell, 7u));
+}
+
+// Object-space unit normal at texel corner k of voxel `cell`: the central difference of the
+// ring distances around it (what the update pass used to store per texel).
+SHARED_INLINE vec3 brickCornerNormal(uint slot, IN(uvec3) cell, uint k) {
+    ivec3 r = ivec3(cell) + ivec3(int(k & 1u), int((k >> 1u) & 1u), int(k >> 2u)) + ivec3(1);
+    return brickNormalFromDifferences(brickRingDistance(slot, r - ivec3(1, 0, 0)), brickRingDistance(slot, r + ivec3(1, 0, 0)),
+                                      brickRingDistance(slot, r - ivec3(0, 1, 0)), brickRingDistance(slot, r + ivec3(0, 1, 0)),
+                                      brickRingDistance(slot, r - ivec3(0, 0, 1)), brickRingDistance(slot, r + ivec3(0, 0, 1)));
+}
+
+// World-space normal of a slot's field at object point pObject: the trilinear interpolation of
+// the corner normals (central differences) of the voxel containing it.
+SHARED_INLINE vec3 brickNormal(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(GpuBrick) b, uint slot, IN(vec3) pObject) {
+    vec3 q = (pObject - b.lo) / bo.voxelSize;
+    uvec3 cell = uvec3(clamp(ivec3(floor(q)), ivec3(0), ivec3(int(BRICK_VOXELS) - 1)));
+    vec3 f = clamp(q - vec3(cell), vec3(0.0f), vec3(1.0f));
+    vec4 w = voxelBilinearWeights(f.x, f.y);
+    vec3 c[8];
+    SHARED_DONT_UNROLL for (uint k = 0u; k < 8u; ++k) c[k] = brickCornerNormal(slot, cell, k);
+    vec3 n0 = w.x * c[0] + w.y * c[1] + w.z * c[2] + w.w * c[3];
+    vec3 n1 = w.x * c[4] + w.y * c[5] + w.z * c[6] + w.w * c[7];
+    vec3 n = mix(n0, n1, f.z);
+    return sdfSafeNormalize(mat3(inst.worldFromObject) * n, vec3(0.0f, 1.0f, 0.0f));
 }
 
 MELDRT_NAMESPACE_END

@@ -6,10 +6,12 @@
 //
 // Storage. Bricks are per object (GpuBrick, object space, shared by its instances); the values
 // are per (instance, brick) through one indirection, the slot table: entry e's brick b reads
-// slot fetchBrickSlot(inst.brickSlotOffset + b - firstBrick). A slot holds 1000 texels
-// vec4(object-space normal, object-space distance) and one active word. Bricks that no other
-// instance reaches share their object's "base" slot (the unblended field), so only bricks the
-// blend can change cost memory and update work per instance (see engine/frame/brick_schedule.h).
+// slot fetchBrickSlot(inst.brickSlotOffset + b - firstBrick). A slot holds BRICK_SLOT_WORDS
+// words, the 16-bit distances (voxel units) of its texels and their one-texel ring (gpu_types.h),
+// and one active word. A normal is computed at the hit, from the ring's central differences.
+// Thesis scheme: bricks that no other instance reaches share their object's "base" slot (the
+// unblended field). Selective scheme: only bricks of the blend regions have a slot at all (see
+// engine/frame/brick_schedule.h).
 //
 // Active word of a slot: bit 0 = its texels hold both signs; bits 8.. = number of blend
 // contributors the texels were computed from (1: the unblended field, so the blend cannot have
@@ -19,7 +21,7 @@
 //   GpuBrickObject fetchBrickObject(uint objectIndex);
 //   GpuBrick fetchBrick(uint brick);
 //   uint fetchBrickSlot(uint i);
-//   vec4 fetchBrickTexel(uint i);
+//   uint fetchBrickWord(uint i);     // word i of the slot storage
 //   uint fetchBrickActive(uint slot);
 //   BvhNode fetchBrickNode(uint i);   // compute backend / C++ only
 //   uint fetchBrickIndex(uint i);
@@ -36,7 +38,6 @@ MELDRT_NAMESPACE_BEGIN
 GpuBrickObject fetchBrickObject(uint objectIndex);
 GpuBrick fetchBrick(uint brick);
 uint fetchBrickSlot(uint i);
-vec4 fetchBrickTexel(uint i);
 uint fetchBrickActive(uint slot);
 BvhNode fetchBrickNode(uint i);
 uint fetchBrickIndex(uint i);
@@ -48,20 +49,6 @@ SHARED_CONST uint BRICK_BVH_STACK_SIZE = 32u;
 // Slot of entry `entry`'s brick `brick`.
 SHARED_INLINE uint brickSlotOf(IN(GpuInstance) inst, IN(GpuBrickObject) bo, uint brick) {
     return fetchBrickSlot(inst.brickSlotOffset + brick - bo.firstBrick);
-}
-
-// The 8 corner distances of voxel `cell` of a slot, in voxel units, in voxel_cubic.h's order.
-// Texel k of voxel `cell`'s corners: (x + (k & 1), y + (k >> 1 & 1), z + (k >> 2)).
-SHARED_INLINE vec4 brickCornerTexel(uint slot, IN(uvec3) cell, uint k) {
-    return fetchBrickTexel(brickTexelIndex(slot, cell.x + (k & 1u), cell.y + ((k >> 1u) & 1u), cell.z + (k >> 2u)));
-}
-
-// Straight-line reads: this runs at every DDA step (a loop here cost run time, not compile time).
-SHARED_INLINE void brickVoxelCorners(uint slot, IN(uvec3) cell, float invVoxel, OUT(vec4) lo, OUT(vec4) hi) {
-    lo = vec4(brickCornerTexel(slot, cell, 0u).w, brickCornerTexel(slot, cell, 1u).w, brickCornerTexel(slot, cell, 2u).w,
-              brickCornerTexel(slot, cell, 3u).w) * invVoxel;
-    hi = vec4(brickCornerTexel(slot, cell, 4u).w, brickCornerTexel(slot, cell, 5u).w, brickCornerTexel(slot, cell, 6u).w,
-              brickCornerTexel(slot, cell, 7u).w) * invVoxel;
 }
 
 // The ray in brick-voxel space ([0, 9]^3 is the brick), not renormalised, so its t is the world
@@ -91,7 +78,6 @@ SHARED_INLINE bool brickSegment(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(
 SHARED_INLINE bool traceBrickSlot(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(GpuBrick) b, uint slot,
                                   IN(Ray) worldRay, float tMin, float tMax, bool entering, OUT(float) tHit) {
     tHit = tMax;
-    float invVoxel = 1.0f / bo.voxelSize;
     vec3 o;
     vec3 d;
     float tIn;
@@ -116,7 +102,7 @@ SHARED_INLINE bool traceBrickSlot(IN(GpuInstance) inst, IN(GpuBrickObject) bo, I
         float tCellOut = min(min(min(tNext.x, tNext.y), tNext.z), tOut);
         vec4 lo;
         vec4 hi;
-        brickVoxelCorners(slot, uvec3(cell), invVoxel, lo, hi);
+        brickVoxelCorners(slot, uvec3(cell), lo, hi);
         float vmin = min(min(min(lo.x, lo.y), min(lo.z, lo.w)), min(min(hi.x, hi.y), min(hi.z, hi.w)));
         float vmax = max(max(max(lo.x, lo.y), max(lo.z, lo.w)), max(max(hi.x, hi.y), max(hi.z, hi.w)));
         if (vmin <= VOXEL_CUBIC_ZERO_EPS && vmax >= -VOXEL_CUBIC_ZERO_EPS) {
@@ -147,21 +133,6 @@ SHARED_INLINE bool traceBrickSlot(IN(GpuInstance) inst, IN(GpuBrickObject) bo, I
     return false;
 }
 
-// World-space normal of a slot's field at object point pObject: the trilinear interpolation of
-// the stored normals of the voxel containing it.
-SHARED_INLINE vec3 brickNormal(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(GpuBrick) b, uint slot, IN(vec3) pObject) {
-    vec3 q = (pObject - b.lo) / bo.voxelSize;
-    uvec3 cell = uvec3(clamp(ivec3(floor(q)), ivec3(0), ivec3(int(BRICK_VOXELS) - 1)));
-    vec3 f = clamp(q - vec3(cell), vec3(0.0f), vec3(1.0f));
-    vec4 w = voxelBilinearWeights(f.x, f.y);
-    vec3 c[8];
-    SHARED_DONT_UNROLL for (uint k = 0u; k < 8u; ++k) c[k] = vec3(brickCornerTexel(slot, cell, k));
-    vec3 n0 = w.x * c[0] + w.y * c[1] + w.z * c[2] + w.w * c[3];
-    vec3 n1 = w.x * c[4] + w.y * c[5] + w.z * c[6] + w.w * c[7];
-    vec3 n = mix(n0, n1, f.z);
-    return sdfSafeNormalize(mat3(inst.worldFromObject) * n, vec3(0.0f, 1.0f, 0.0f));
-}
-
 // World-space unit gradient of a slot's trilinear field at object point pObject (the field's
 // true surface normal there; at a root reached from outside it faces the ray).
 SHARED_INLINE vec3 brickGradient(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(GpuBrick) b, uint slot, IN(vec3) pObject) {
@@ -169,7 +140,7 @@ SHARED_INLINE vec3 brickGradient(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN
     uvec3 cell = uvec3(clamp(ivec3(floor(q)), ivec3(0), ivec3(int(BRICK_VOXELS) - 1)));
     vec4 lo;
     vec4 hi;
-    brickVoxelCorners(slot, cell, 1.0f, lo, hi);
+    brickVoxelCorners(slot, cell, lo, hi);
     vec3 g = voxelTrilinearGradient(lo, hi, clamp(q - vec3(cell), vec3(0.0f), vec3(1.0f)));
     return sdfSafeNormalize(mat3(inst.worldFromObject) * g, vec3(0.0f, 1.0f, 0.0f));
 }

@@ -38,7 +38,7 @@ layout(set = 0, binding = BINDING_BRICK_OBJECTS, scalar) MELDRT_READONLY buffer 
 layout(set = 0, binding = BINDING_BRICKS, scalar) MELDRT_READONLY buffer BrickBuffer { GpuBrick bricks[]; };
 layout(set = 0, binding = BINDING_BRICK_SLOTS, scalar) MELDRT_READONLY buffer BrickSlotBuffer { uint brickSlots[]; };
 // Written by the update pass (brick_update.comp), read by the trace.
-layout(set = 0, binding = BINDING_BRICK_TEXELS, scalar) MELDRT_TRACE_READONLY buffer BrickTexelBuffer { vec4 brickTexels[]; };
+layout(set = 0, binding = BINDING_BRICK_TEXELS, scalar) MELDRT_TRACE_READONLY buffer BrickWordBuffer { uint brickWords[]; };
 layout(set = 0, binding = BINDING_BRICK_ACTIVE, scalar) MELDRT_TRACE_READONLY buffer BrickActiveBuffer { uint brickActive[]; };
 layout(set = 0, binding = BINDING_BRICK_NODES, scalar) MELDRT_READONLY buffer BrickNodeBuffer { BvhNode brickNodes[]; };
 layout(set = 0, binding = BINDING_BRICK_INDICES, scalar) MELDRT_READONLY buffer BrickIndexBuffer { uint brickIndices[]; };
@@ -64,7 +64,7 @@ GpuBox fetchInstanceBounds(uint i) { return instanceBounds[i]; }
 GpuBrickObject fetchBrickObject(uint i) { return brickObjects[i]; }
 GpuBrick fetchBrick(uint i) { return bricks[i]; }
 uint fetchBrickSlot(uint i) { return brickSlots[i]; }
-vec4 fetchBrickTexel(uint i) { return brickTexels[i]; }
+uint fetchBrickWord(uint i) { return brickWords[i]; }
 uint fetchBrickActive(uint i) { return brickActive[i]; }
 BvhNode fetchBrickNode(uint i) { return brickNodes[i]; }
 uint fetchBrickIndex(uint i) { return brickIndices[i]; }

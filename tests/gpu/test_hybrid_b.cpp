@@ -44,14 +44,17 @@ FrameDesc frameAt(const Scene& scene, float t, BrickUpdate mode, HybridScheme sc
     return desc;
 }
 
-// Texels of `slot`.
-std::vector<glm::vec4> slotTexels(const std::vector<glm::vec4>& texels, uint32_t slot) {
-    return {texels.begin() + size_t(slot) * gpu::BRICK_TEXELS, texels.begin() + size_t(slot + 1) * gpu::BRICK_TEXELS};
+// The 16-bit ring distances (in steps) of `slot`.
+std::vector<int> slotRing(const std::vector<uint32_t>& words, uint32_t slot) {
+    std::vector<int> ring(gpu::BRICK_RING_POINTS);
+    for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i)
+        ring[i] = gpu::brickWordHalf(words[size_t(slot) * gpu::BRICK_SLOT_WORDS + i / 2], i & 1u);
+    return ring;
 }
 
 } // namespace
 
-TEST_CASE("the GPU brick update equals the C++ update on every texel", "[gpu][hybrid-b]") {
+TEST_CASE("the GPU brick update equals the C++ update on every stored distance", "[gpu][hybrid-b]") {
     Scene scene = animatedScene();
     BrickUpdate mode = GENERATE(BrickUpdate::Incremental, BrickUpdate::Full);
     HybridScheme scheme = GENERATE(HybridScheme::Thesis, HybridScheme::Selective);
@@ -72,7 +75,7 @@ TEST_CASE("the GPU brick update equals the C++ update on every texel", "[gpu][hy
         // Same schedule (same code on the same inputs), so the slot tables match exactly.
         REQUIRE(gpuState.slots.size() >= plan.slotTable.size());
         for (size_t i = 0; i < plan.slotTable.size(); ++i) REQUIRE(gpuState.slots[i] == plan.slotTable[i]);
-        float worstValue = 0.0f, worstNormal = 0.0f;
+        int worstValue = 0;
         uint32_t activeMismatch = 0, nearZero = 0, checkedSlots = 0;
         std::vector<bool> seen(plan.slotCount, false);
         uint32_t noSlot = 0; // selective: bricks outside the blend regions
@@ -84,23 +87,21 @@ TEST_CASE("the GPU brick update equals the C++ update on every texel", "[gpu][hy
             if (seen[slot]) continue;
             seen[slot] = true;
             ++checkedSlots;
-            std::vector<glm::vec4> g = slotTexels(gpuState.texels, slot), c = slotTexels(cpu.texels, slot);
+            std::vector<int> g = slotRing(gpuState.words, slot), c = slotRing(cpu.words, slot);
             bool ambiguous = false;
-            for (uint32_t t = 0; t < gpu::BRICK_TEXELS; ++t) {
-                worstValue = std::max(worstValue, std::abs(g[t].w - c[t].w));
-                worstNormal = std::max(worstNormal, glm::length(glm::vec3(g[t]) - glm::vec3(c[t])));
-                ambiguous = ambiguous || std::abs(c[t].w) < 1e-5f;
+            for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i) {
+                worstValue = std::max(worstValue, std::abs(g[i] - c[i]));
+                ambiguous = ambiguous || std::abs(c[i]) <= 1;
             }
             // A sign may flip between GPU and CPU only for a texel within rounding of zero.
             if (gpuState.active[slot] != cpu.active[slot]) ++(ambiguous ? nearZero : activeMismatch);
         }
         INFO(toString(backend) << " " << toString(mode) << " " << toString(scheme) << ": " << checkedSlots
-                               << " slots, " << noSlot << " bricks without one, worst value diff " << worstValue
-                               << ", worst normal diff " << worstNormal);
+                               << " slots, " << noSlot << " bricks without one, worst difference " << worstValue
+                               << " 16-bit steps");
         CHECK(checkedSlots > (scheme == HybridScheme::Thesis ? 500u : 200u));
         CHECK((noSlot > 0) == (scheme == HybridScheme::Selective));
-        CHECK(worstValue <= 1e-5f); // object units (the coarse voxel is 1/64)
-        CHECK(worstNormal <= 1e-3f);
+        CHECK(worstValue <= 1); // float rounding may differ by an ulp, so a value by one step
         CHECK(activeMismatch == 0);
         CHECK(nearZero <= 2);
     }
@@ -132,24 +133,23 @@ TEST_CASE("incremental brick updates on the GPU equal full ones; static frames r
         GeometryBuffers geometry = buildGeometryBuffers(scene.meshes);
         FrameData frame = prepareFrame(scene, geometry, frameAt(scene, kTimes.back(), BrickUpdate::Full), &a.set->objectBounds);
         // Slot-table offsets follow entry order and object brick counts, the same in both.
-        float worst = 0.0f;
+        int worst = 0;
         uint32_t offset = 0, compared = 0;
         for (const gpu::GpuInstance& e : frame.entries) {
             if (e.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
             uint32_t count = a.set->objects[e.objectIndex].brickCount;
             for (uint32_t k = 0; k < count; ++k, ++compared) {
-                std::vector<glm::vec4> ta = slotTexels(a.texels, a.slots[offset + k]);
-                std::vector<glm::vec4> tb = slotTexels(b.texels, b.slots[offset + k]);
-                for (uint32_t t = 0; t < gpu::BRICK_TEXELS; ++t)
-                    worst = std::max(worst, std::abs(ta[t].w - tb[t].w) / std::max(1.0f, std::abs(tb[t].w)));
+                std::vector<int> ta = slotRing(a.words, a.slots[offset + k]);
+                std::vector<int> tb = slotRing(b.words, b.slots[offset + k]);
+                for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i) worst = std::max(worst, std::abs(ta[i] - tb[i]));
                 CHECK((a.active[a.slots[offset + k]] & gpu::BRICK_ACTIVE_BIT) ==
                       (b.active[b.slots[offset + k]] & gpu::BRICK_ACTIVE_BIT));
             }
             offset += count;
         }
-        INFO("worst relative texel difference " << worst << " over " << compared << " bricks");
+        INFO("worst difference " << worst << " 16-bit steps over " << compared << " bricks");
         CHECK(compared > 1000);
-        CHECK(worst <= 1e-5f);
+        CHECK(worst <= 1);
         CompareTolerance tol;
         requireSimilar(incImage, fullImage, std::string("incremental-vs-full-") + toString(backend), tol);
     }
@@ -168,9 +168,10 @@ TEST_CASE("brick storage is accounted as brick data and recalculated SDF", "[gpu
         uint32_t firstWork = renderer.lastStats().bricksUpdated; // the largest work list
         renderer.renderFrame(frameAt(scene, 0.7f, BrickUpdate::Incremental));
         BrickSnapshot s = renderer.brickSnapshot();
-        // Texels (vec4 each) are the recalculated SDF; everything else of the bricks is brick data
-        // (the compute backend's brick BVH counts as an acceleration structure).
-        CHECK(bytes(MemoryCategory::SdfRecalculated) == s.texels.size() * sizeof(glm::vec4));
+        // The slot words (3456 bytes a slot) are the recalculated SDF; everything else of the
+        // bricks is brick data (the compute backend's brick BVH counts as an acceleration structure).
+        CHECK(bytes(MemoryCategory::SdfRecalculated) == s.words.size() * sizeof(uint32_t));
+        CHECK(s.words.size() == s.active.size() * gpu::BRICK_SLOT_WORDS);
         uint64_t brickData = s.active.size() * 4 + s.slots.size() * 4 + s.set->objects.size() * sizeof(gpu::GpuBrickObject) +
                              s.set->bricks.size() * sizeof(gpu::GpuBrick) + sizeof(gpu::GpuBrickWork);
         INFO(toString(backend) << ": brick data " << bytes(MemoryCategory::BrickData) << " B, at least " << brickData);

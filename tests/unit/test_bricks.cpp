@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <random>
 
 using namespace meldrt;
 
@@ -25,11 +26,23 @@ Scene loadTestScene(const char* relative) { return loadScene(std::string(MELDRT_
 
 SdfSceneData coarseFields(const Scene& scene) { return buildSdfSceneData(scene, {true, false}, defaultSdfCacheDir()); }
 
-// The value a (procedural entry, brick) reads after a frame: its slot's texels.
+// The value a (procedural entry, brick) reads after a frame: its slot's 16-bit ring distances.
 struct BrickValues {
-    std::vector<glm::vec4> texels;
+    std::vector<int> ring; // BRICK_RING_POINTS quantized distances (voxel units / step)
     uint32_t active;
 };
+
+std::vector<int> slotRing(const std::vector<uint32_t>& words, uint32_t slot) {
+    std::vector<int> ring(gpu::BRICK_RING_POINTS);
+    for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i)
+        ring[i] = gpu::brickWordHalf(words[size_t(slot) * gpu::BRICK_SLOT_WORDS + i / 2], i & 1u);
+    return ring;
+}
+
+int ringAtTexel(const std::vector<int>& ring, uint32_t t) {
+    uint32_t x = t % 10, y = (t / 10) % 10, z = t / 100;
+    return ring[gpu::brickRingIndex(glm::ivec3(x + 1, y + 1, z + 1))];
+}
 
 // Runs Hybrid-B frames at the given times with one scheduler, evaluating every work item on the
 // CPU, and returns per (scene instance, object brick) the values read after the last frame,
@@ -60,8 +73,7 @@ FrameRun runFrames(const Scene& scene, const SdfSceneData& fields, const BrickSe
             for (uint32_t b = 0; b < bo.brickCount; ++b) {
                 uint32_t slot = plan.slotTable[inst.brickSlotOffset + b];
                 BrickValues v;
-                v.texels.assign(data.texels.begin() + size_t(slot) * gpu::BRICK_TEXELS,
-                                data.texels.begin() + size_t(slot + 1) * gpu::BRICK_TEXELS);
+                v.ring = slotRing(data.words, slot);
                 v.active = data.active[slot];
                 run.values[{frame.entryInstance[e], b}] = v;
             }
@@ -151,23 +163,19 @@ TEST_CASE("incremental brick updates equal a full update after animated frames",
     FrameRun full = runFrames(scene, fields, set, BrickUpdate::Full, times);
     FrameRun incremental = runFrames(scene, fields, set, BrickUpdate::Incremental, times);
     REQUIRE(full.values.size() == incremental.values.size());
-    float worst = 0.0f;
+    int worst = 0;
     uint32_t activeMismatch = 0;
     for (const auto& [key, f] : full.values) {
         const BrickValues& inc = incremental.values.at(key);
-        for (uint32_t t = 0; t < gpu::BRICK_TEXELS; ++t) {
-            // Relative to the value: base slots reach the value through another instance's
-            // transform, a few ulps apart.
-            float scale = std::max(1.0f, std::abs(f.texels[t].w));
-            worst = std::max(worst, std::abs(f.texels[t].w - inc.texels[t].w) / scale);
-            worst = std::max(worst, glm::length(glm::vec3(f.texels[t]) - glm::vec3(inc.texels[t])) * 1e-2f);
-        }
+        // Base slots reach the value through another instance's transform, a few ulps apart:
+        // at most one 16-bit step.
+        for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i) worst = std::max(worst, std::abs(f.ring[i] - inc.ring[i]));
         if (f.active != inc.active && activeMismatch < 5)
             UNSCOPED_INFO("instance " << key.first << " brick " << key.second << " active " << f.active << " vs " << inc.active);
         activeMismatch += f.active != inc.active;
     }
-    INFO("worst texel difference " << worst);
-    CHECK(worst <= 1e-5f);
+    INFO("worst difference in 16-bit steps " << worst);
+    CHECK(worst <= 1);
     CHECK(activeMismatch == 0);
     // Full refreshes every brick every frame; incremental far fewer, and none on the repeated time.
     for (size_t f = 0; f < times.size(); ++f) CHECK(incremental.refreshed[f] <= full.refreshed[f]);
@@ -197,7 +205,7 @@ TEST_CASE("the active word says whether a brick's texels change sign", "[bricks]
     uint32_t active = 0;
     for (const auto& [key, v] : run.values) {
         bool neg = false, nonNeg = false;
-        for (const glm::vec4& t : v.texels) (t.w < 0.0f ? neg : nonNeg) = true;
+        for (uint32_t t = 0; t < gpu::BRICK_TEXELS; ++t) (ringAtTexel(v.ring, t) < 0 ? neg : nonNeg) = true;
         REQUIRE(((v.active & gpu::BRICK_ACTIVE_BIT) != 0) == (neg && nonNeg));
         REQUIRE((v.active >> gpu::BRICK_CONTRIBUTOR_SHIFT) >= 1u);
         active += (v.active & gpu::BRICK_ACTIVE_BIT) != 0;
@@ -246,9 +254,80 @@ TEST_CASE("selective brick storage shrinks with the blend regions, and stays exa
         REQUIRE((again.slotTable[k] == gpu::NO_BLEND_REGION) == none);
         if (none) continue;
         ++compared;
-        for (uint32_t t = 0; t < gpu::BRICK_TEXELS; ++t)
-            REQUIRE(data.texels[size_t(again.slotTable[k]) * gpu::BRICK_TEXELS + t] ==
-                    freshData.texels[size_t(ref.slotTable[k]) * gpu::BRICK_TEXELS + t]);
+        for (uint32_t w = 0; w < gpu::BRICK_SLOT_WORDS; ++w)
+            REQUIRE(data.words[size_t(again.slotTable[k]) * gpu::BRICK_SLOT_WORDS + w] ==
+                    freshData.words[size_t(ref.slotTable[k]) * gpu::BRICK_SLOT_WORDS + w]);
     }
     CHECK(compared == ref.ownSlots);
+}
+
+TEST_CASE("slot words hold 16-bit voxel distances: round to the nearest step, clamp, keep the sign", "[bricks]") {
+    const float step = gpu::BRICK_DISTANCE_RANGE / 32767.0f;
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> u(-1.5f * gpu::BRICK_DISTANCE_RANGE, 1.5f * gpu::BRICK_DISTANCE_RANGE);
+    for (int i = 0; i < 100000; ++i) {
+        float a = u(rng), b = i % 3 == 0 ? -a * 1e-4f : u(rng);
+        int qa = gpu::brickQuantize(a), qb = gpu::brickQuantize(b);
+        uint32_t word = gpu::brickPackPair(qa, qb);
+        REQUIRE(gpu::brickWordHalf(word, 0) == qa);
+        REQUIRE(gpu::brickWordHalf(word, 1) == qb);
+        for (float v : {a, b}) {
+            float c = std::clamp(v, -gpu::BRICK_DISTANCE_RANGE, gpu::BRICK_DISTANCE_RANGE);
+            float back = gpu::brickDequantize(gpu::brickQuantize(v));
+            REQUIRE(std::abs(back - c) <= 0.5f * step + 4e-6f); // + float rounding at 16 voxels
+            // A stored value is negative exactly when the distance is below half a step.
+            if (v < -0.5f * step * 1.0001f) REQUIRE(back < 0.0f);
+            if (v >= 0.0f) REQUIRE(back >= 0.0f);
+        }
+    }
+    CHECK(gpu::brickQuantize(1e30f) == 32767);
+    CHECK(gpu::brickQuantize(-1e30f) == -32767);
+    CHECK(gpu::brickDequantize(gpu::brickWordHalf(gpu::brickPackPair(-32767, 32767), 0)) == -gpu::BRICK_DISTANCE_RANGE);
+}
+
+TEST_CASE("the trace's brick normals are the central differences of the stored distances", "[bricks]") {
+    // One brick of a sphere of radius 0.3 (object units), voxel 1/64, straddling its surface.
+    const float voxel = 1.0f / 64.0f, radius = 0.3f;
+    gpu::GpuBrickObject bo{};
+    bo.voxelSize = voxel;
+    gpu::GpuBrick b{};
+    b.lo = glm::vec3(0.26f, -0.05f, -0.05f);
+    b.hi = b.lo + glm::vec3(voxel * float(gpu::BRICK_VOXELS));
+    gpu::GpuInstance inst{};
+    inst.worldFromObject = glm::mat4(1.0f);
+    inst.objectFromWorld = glm::mat4(1.0f);
+    inst.scale = 1.0f;
+    std::vector<int> ring(gpu::BRICK_RING_POINTS);
+    for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i) {
+        glm::vec3 p = b.lo + voxel * glm::vec3(gpu::brickRingPoint(i) - glm::ivec3(1));
+        ring[i] = gpu::brickQuantize((glm::length(p) - radius) / voxel);
+    }
+    BrickSetData set; // the reads below touch only the slot words
+    CpuBrickData data;
+    data.set = &set;
+    const uint32_t slot = 1; // not slot 0, so the slot offset is exercised
+    data.words.assign(size_t(2) * gpu::BRICK_SLOT_WORDS, 0u);
+    for (uint32_t i = 0; i < gpu::BRICK_SLOT_WORDS; ++i)
+        data.words[slot * gpu::BRICK_SLOT_WORDS + i] = gpu::brickPackPair(ring[2 * i], ring[2 * i + 1]);
+    CpuBrickData::Bind bind(data);
+    float worstDeg = 0.0f, worstDistance = 0.0f;
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    for (int i = 0; i < 2000; ++i) {
+        // A point of the sphere inside the brick.
+        glm::vec3 dir = glm::normalize(glm::vec3(1.0f, (u(rng) - 0.5f) * 0.1f, (u(rng) - 0.5f) * 0.1f));
+        glm::vec3 p = dir * radius;
+        if (glm::any(glm::lessThan(p, b.lo)) || glm::any(glm::greaterThan(p, b.hi))) continue;
+        glm::vec3 n = gpu::brickNormal(inst, bo, b, slot, p);
+        worstDeg = std::max(worstDeg, glm::degrees(std::acos(std::clamp(glm::dot(n, dir), -1.0f, 1.0f))));
+        glm::uvec3 cell = glm::uvec3(glm::clamp(glm::ivec3(glm::floor((p - b.lo) / voxel)), glm::ivec3(0), glm::ivec3(8)));
+        for (uint32_t k = 0; k < 8; ++k) {
+            glm::vec3 corner = b.lo + voxel * (glm::vec3(cell) + glm::vec3(k & 1u, (k >> 1) & 1u, k >> 2));
+            worstDistance = std::max(worstDistance, std::abs(gpu::brickCornerDistance(slot, cell, k) -
+                                                             (glm::length(corner) - radius) / voxel));
+        }
+    }
+    INFO("worst normal error " << worstDeg << " deg, worst corner distance error " << worstDistance << " voxels");
+    CHECK(worstDeg < 0.5f);
+    CHECK(worstDistance <= 0.5f * gpu::BRICK_DISTANCE_RANGE / 32767.0f * 1.01f);
 }
