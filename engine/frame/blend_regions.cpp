@@ -102,6 +102,18 @@ struct Contributor {
     const GridLipschitzBlocks* blocks; // grids; primitives (exact distances) have none: 1
 };
 
+std::vector<Contributor> contributorsOf(const FrameData& frame, const gpu::ContributorList& list, const CpuSdfData& data,
+                                        const std::vector<GridLipschitzBlocks>& blocks) {
+    std::vector<Contributor> contributors;
+    for (uint32_t k = 0; k < list.count; ++k) {
+        const gpu::GpuInstance& inst = frame.entries[list.ids[k]];
+        if (inst.objectIndex >= data.objects.size()) throw Error("blend regions: entry without a scene object");
+        const gpu::GpuSdfObject& obj = data.objects[inst.objectIndex];
+        contributors.push_back({inst, obj, obj.kind == gpu::SDF_KIND_GRID ? &blocks[inst.objectIndex] : nullptr});
+    }
+    return contributors;
+}
+
 struct CellKey {
     uint32_t x, y, z;
     uint32_t mask; // contributors that matter in the cell
@@ -204,6 +216,24 @@ struct Search {
         uint32_t half = span / 2;
         for (uint32_t i = 0; i < 8; ++i)
             visit(level + 1, x + ((i & 1) ? half : 0), y + ((i & 2) ? half : 0), z + ((i & 4) ? half : 0));
+    }
+
+    // Whether the object-space box [lo, hi] of an instance (worldFromObject, uniform scale) holds
+    // a cell that mayBlend keeps, `levels` octree levels below it. The cell's world ball is the
+    // transformed centre with the half-diagonal times the scale (tighter than a world AABB of a
+    // rotated box).
+    bool boxMayBlend(const glm::mat4& worldFromObject, float scale, const glm::vec3& lo, const glm::vec3& hi,
+                     uint32_t levels) {
+        glm::vec3 size = hi - lo;
+        glm::vec3 c = glm::vec3(worldFromObject * glm::vec4(lo + 0.5f * size, 1.0f));
+        if (mayBlend(c, 0.5f * glm::length(size) * scale) == 0) return false;
+        if (levels == 0) return true;
+        glm::vec3 half = 0.5f * size;
+        for (uint32_t i = 0; i < 8; ++i) {
+            glm::vec3 childLo = lo + half * glm::vec3(float(i & 1), float((i >> 1) & 1), float(i >> 2));
+            if (boxMayBlend(worldFromObject, scale, childLo, childLo + half, levels - 1)) return true;
+        }
+        return false;
     }
 };
 
@@ -312,33 +342,14 @@ double regionPixelShare(const AovImage& image, const gpu::FrameConstants& fc, co
     return image.pixels.empty() ? 0.0 : double(crossing) / double(image.pixels.size());
 }
 
-bool BlendCells::overlaps(const Aabb& box) const {
-    if (n == 0 || box.empty()) return false;
-    glm::vec3 a = (box.lo - lo) / cell, b = (box.hi - lo) / cell;
-    auto clampIndex = [&](float v) { return uint32_t(std::clamp(std::floor(v), 0.0f, float(n - 1))); };
-    if (b.x < 0.0f || b.y < 0.0f || b.z < 0.0f || a.x >= float(n) || a.y >= float(n) || a.z >= float(n)) return false;
-    for (uint32_t z = clampIndex(a.z); z <= clampIndex(b.z); ++z)
-        for (uint32_t y = clampIndex(a.y); y <= clampIndex(b.y); ++y)
-            for (uint32_t x = clampIndex(a.x); x <= clampIndex(b.x); ++x)
-                if (kept[(size_t(z) * n + y) * n + x]) return true;
-    return false;
-}
-
 bool BlendRegionFinder::EntryInputs::operator==(const EntryInputs& o) const {
     return bounds.lo == o.bounds.lo && bounds.hi == o.bounds.hi && op == o.op && depth == o.depth && radius == o.radius &&
            band == o.band && ids == o.ids && objects == o.objects && transforms == o.transforms;
 }
 
-void BlendRegionFinder::findEntry(const FrameData& frame, uint32_t e, const gpu::ContributorList& list, float band,
-                                  uint32_t depth, BlendRegionStats& s, std::vector<gpu::GpuBlendRegion>* regions,
-                                  BlendCells* cells) const {
-    if (depth > kMaxDepth) throw Error("blend regions: octree depth " + std::to_string(depth) + " is above " +
-                                       std::to_string(kMaxDepth));
-    if (frame.entryBounds.size() != frame.entries.size()) throw Error("blend regions: entry bounds do not match entries");
-    if (cells) *cells = BlendCells{};
-    if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL || list.count < 2) return;
-    auto start = std::chrono::steady_clock::now();
-    ++s.entriesBlending;
+BlendRegionFinder::EntryInputs BlendRegionFinder::inputsOf(const FrameData& frame, uint32_t e,
+                                                           const gpu::ContributorList& list, float band,
+                                                           uint32_t depth) const {
     EntryInputs in;
     in.bounds = frame.entryBounds[e];
     in.op = frame.constants.blendOperator;
@@ -351,6 +362,18 @@ void BlendRegionFinder::findEntry(const FrameData& frame, uint32_t e, const gpu:
         in.objects.push_back(inst.objectIndex);
         in.transforms.push_back(inst.worldFromObject);
     }
+    return in;
+}
+
+void BlendRegionFinder::findEntry(const FrameData& frame, uint32_t e, const gpu::ContributorList& list, float band,
+                                  uint32_t depth, BlendRegionStats& s, std::vector<gpu::GpuBlendRegion>& regions) const {
+    if (depth > kMaxDepth) throw Error("blend regions: octree depth " + std::to_string(depth) + " is above " +
+                                       std::to_string(kMaxDepth));
+    if (frame.entryBounds.size() != frame.entries.size()) throw Error("blend regions: entry bounds do not match entries");
+    if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL || list.count < 2) return;
+    auto start = std::chrono::steady_clock::now();
+    ++s.entriesBlending;
+    EntryInputs in = inputsOf(frame, e, list, band, depth);
     if (e >= cache_.size()) cache_.resize(frame.entries.size());
     EntryResult& result = cache_[e];
     if (!(result.valid && result.inputs == in)) {
@@ -359,22 +382,56 @@ void BlendRegionFinder::findEntry(const FrameData& frame, uint32_t e, const gpu:
         search(frame, e, list, band, depth, s, result);
         result.valid = true;
     }
-    if (cells) *cells = result.cells;
-    if (regions) regions->insert(regions->end(), result.regions.begin(), result.regions.end());
+    regions.insert(regions.end(), result.regions.begin(), result.regions.end());
     s.regions += uint32_t(result.regions.size());
+    s.cpuMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+
+void BlendRegionFinder::findBricks(const FrameData& frame, uint32_t e, const gpu::ContributorList& list, float band,
+                                   const std::vector<Aabb>& brickBoxes, uint32_t levels, BlendRegionStats& s,
+                                   std::vector<uint8_t>& keep) const {
+    if (keep.size() != brickBoxes.size()) throw Error("blend regions: brick candidates do not match the bricks");
+    if (levels > kMaxDepth) throw Error("blend regions: brick levels " + std::to_string(levels) + " above " +
+                                        std::to_string(kMaxDepth));
+    if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL || list.count < 2) {
+        std::fill(keep.begin(), keep.end(), uint8_t(0));
+        return;
+    }
+    auto start = std::chrono::steady_clock::now();
+    ++s.entriesBlending;
+    EntryInputs in = inputsOf(frame, e, list, band, levels);
+    if (e >= cache_.size()) cache_.resize(frame.entries.size());
+    EntryResult& result = cache_[e];
+    if (!(result.bricksValid && result.inputs == in && result.brickLevels == levels && result.bricksIn == keep)) {
+        result = EntryResult{};
+        result.inputs = in;
+        result.brickLevels = levels;
+        result.bricksIn = keep;
+        CpuSdfData::Bind bind(data_);
+        std::vector<Contributor> contributors = contributorsOf(frame, list, data_, blocks_);
+        Search search;
+        search.contributors = &contributors;
+        search.op = frame.constants.blendOperator;
+        search.radius = frame.constants.blendRadius;
+        search.band = band;
+        const gpu::GpuInstance& inst = frame.entries[e];
+        result.bricksOut = keep;
+        for (size_t b = 0; b < brickBoxes.size(); ++b) {
+            if (!result.bricksOut[b]) continue;
+            result.bricksOut[b] = search.boxMayBlend(inst.worldFromObject, inst.scale, brickBoxes[b].lo, brickBoxes[b].hi, levels) ? 1 : 0;
+            s.cellsKept += result.bricksOut[b];
+        }
+        s.cellsTested += search.tested;
+        result.bricksValid = true;
+    }
+    keep = result.bricksOut;
     s.cpuMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
 }
 
 void BlendRegionFinder::search(const FrameData& frame, uint32_t e, const gpu::ContributorList& list, float band,
                                uint32_t depth, BlendRegionStats& s, EntryResult& out) const {
     CpuSdfData::Bind bind(data_);
-    std::vector<Contributor> contributors;
-    for (uint32_t k = 0; k < list.count; ++k) {
-        const gpu::GpuInstance& inst = frame.entries[list.ids[k]];
-        if (inst.objectIndex >= data_.objects.size()) throw Error("blend regions: entry without a scene object");
-        const gpu::GpuSdfObject& obj = data_.objects[inst.objectIndex];
-        contributors.push_back({inst, obj, obj.kind == gpu::SDF_KIND_GRID ? &blocks_[inst.objectIndex] : nullptr});
-    }
+    std::vector<Contributor> contributors = contributorsOf(frame, list, data_, blocks_);
     Aabb root;
     root.lo = frame.entryBounds[e].lo;
     root.hi = frame.entryBounds[e].hi;
@@ -390,13 +447,6 @@ void BlendRegionFinder::search(const FrameData& frame, uint32_t e, const gpu::Co
     search.visit(0, 0, 0, 0);
     s.cellsTested += search.tested;
     s.cellsKept += search.kept.size();
-    if (!search.kept.empty()) {
-        out.cells.lo = root.lo;
-        out.cells.cell = search.leafSize;
-        out.cells.n = 1u << depth;
-        out.cells.kept.assign(size_t(out.cells.n) * out.cells.n * out.cells.n, 0);
-        for (const CellKey& k : search.kept) out.cells.kept[(size_t(k.z) * out.cells.n + k.y) * out.cells.n + k.x] = 1;
-    }
     std::vector<MaskedBox> boxes;
     for (const auto& [lo, hi] : groupCells(search.kept)) {
         Aabb b;
@@ -442,7 +492,7 @@ std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame,
         try {
             for (uint32_t e = w; e < frame.entries.size(); e += workers)
                 if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL)
-                    findEntry(frame, e, lists[e], band, depth, perWorker[w], &perEntry[e], nullptr);
+                    findEntry(frame, e, lists[e], band, depth, perWorker[w], perEntry[e]);
         } catch (...) {
             errors[w] = std::current_exception();
         }

@@ -75,16 +75,35 @@ public:
                                           BlendRegionStats* stats = nullptr) const;
 
     // One entry's search, with its contributor list (gatherContributors(e)): appends its regions
-    // to `regions` and/or fills `cells` with its kept finest cells (either may be null), and
-    // adds to the statistics. Hybrid-B's scheduler calls it entry by entry, so that a scene
-    // over the slot budget stops at the first instance past it.
+    // to `regions` and adds to the statistics.
     void findEntry(const FrameData& frame, uint32_t entry, const gpu::ContributorList& list, float band, uint32_t depth,
-                   BlendRegionStats& stats, std::vector<gpu::GpuBlendRegion>* regions, BlendCells* cells) const;
+                   BlendRegionStats& stats, std::vector<gpu::GpuBlendRegion>& regions) const;
+
+    // Hybrid-B: the same test on the entry's bricks instead of an octree over its padded box.
+    // brickBoxes: the object-space boxes of its object's bricks; keep: on entry 1 for the bricks
+    // to test (the scheduler's candidates), 0 for the others; on return 1 only for the bricks
+    // that can hold a point where the blend differs from the union within `band` of 0, found
+    // by testing each brick's box and then up to `levels` octree levels below it (a brick is
+    // dropped when every sub-box fails). Per entry and frame, with the same cache as find():
+    // static scenes test once. The scheduler calls it entry by entry, so that a scene over the
+    // slot budget stops at the first instance past it.
+    void findBricks(const FrameData& frame, uint32_t entry, const gpu::ContributorList& list, float band,
+                    const std::vector<Aabb>& brickBoxes, uint32_t levels, BlendRegionStats& stats,
+                    std::vector<uint8_t>& keep) const;
+
+    // Sizes the per-entry cache for a frame of `entries` entries, so that findEntry/findBricks
+    // calls for distinct entries may run on several threads.
+    void reserve(size_t entries) const {
+        if (cache_.size() < entries) cache_.resize(entries);
+    }
 
     float lipschitz(uint32_t objectIndex) const { return lipschitz_.at(objectIndex); }
     const CpuSdfData& fields() const { return data_; }
 
     static constexpr uint32_t kDefaultDepth = 4;
+    // Levels below a brick (9^3 voxels): sub-boxes of 2.25 voxels, so a brick is kept only where
+    // the blended surface can come within about L * 2 voxels of it (L: the Lipschitz bound).
+    static constexpr uint32_t kBrickLevels = 2;
     static constexpr uint32_t kMaxDepth = 8;
 
 private:
@@ -103,14 +122,18 @@ private:
         bool valid = false;
         EntryInputs inputs;
         std::vector<gpu::GpuBlendRegion> regions;
-        BlendCells cells;
-        bool searched = false; // false: the entry does not blend (no search ran)
+        std::vector<uint8_t> bricksIn, bricksOut; // findBricks: its candidates and its answer
+        uint32_t brickLevels = 0;
+        bool bricksValid = false;
     };
 
     CpuSdfData data_; // coarse grids only (fine resolutions cleared)
     std::vector<float> lipschitz_;
     std::vector<GridLipschitzBlocks> blocks_;
     mutable std::vector<EntryResult> cache_; // per entry index; each written by one thread
+
+    EntryInputs inputsOf(const FrameData& frame, uint32_t entry, const gpu::ContributorList& list, float band,
+                         uint32_t depth) const;
 
     void search(const FrameData& frame, uint32_t entry, const gpu::ContributorList& list, float band, uint32_t depth,
                 BlendRegionStats& stats, EntryResult& out) const;

@@ -7,6 +7,9 @@
 #include "shared/brick_layout.h"
 
 #include <algorithm>
+#include <chrono>
+#include <exception>
+#include <thread>
 #include <utility>
 
 namespace meldrt {
@@ -80,6 +83,64 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
         uint32_t i = frame.entryInstance[e];
         moved[i] = !instances_[i].seen || instances_[i].worldFromObject != frame.entries[e].worldFromObject;
     }
+    // Selective scheme: per entry, the bricks that another contributor's box reaches are the
+    // candidates, and the region test (findBricks) keeps those where the blend can move the
+    // surface. Entries are tested in batches on all hardware threads; a batch at a time, so a
+    // scene over the slot budget stops soon after the first instance past it.
+    std::vector<std::vector<uint8_t>> keeps;
+    const std::vector<uint8_t> noKeep;
+    uint32_t batchBegin = 0, batchEnd = 0;
+    auto testBatch = [&](uint32_t begin, uint32_t end) {
+        keeps.assign(end - begin, {});
+        std::vector<gpu::ContributorList> lists(end - begin);
+        std::vector<std::vector<Aabb>> boxes(end - begin);
+        for (uint32_t e = begin; e < end; ++e) {
+            const gpu::GpuInstance& entry = frame.entries[e];
+            if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
+            const gpu::GpuBrickObject& bo = set_->objects[entry.objectIndex];
+            gpu::ContributorList& list = lists[e - begin];
+            list = gpu::gatherContributors(e);
+            std::vector<uint8_t>& keep = keeps[e - begin];
+            std::vector<Aabb>& box = boxes[e - begin];
+            box.resize(bo.brickCount);
+            keep.assign(bo.brickCount, 0);
+            for (uint32_t b = 0; b < bo.brickCount; ++b) {
+                const gpu::GpuBrick& brick = set_->bricks[bo.firstBrick + b];
+                box[b].lo = brick.lo;
+                box[b].hi = brick.hi;
+                Aabb world = transformAabb(entry.worldFromObject, box[b]);
+                for (uint32_t k = 1; k < list.count && !keep[b]; ++k)
+                    keep[b] = boxesOverlap(world, frame.entryBounds[list.ids[k]]) ? 1 : 0;
+            }
+        }
+        regions->reserve(frame.entries.size()); // no thread resizes the finder's cache
+        unsigned workers = std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
+        std::vector<BlendRegionStats> stats(workers);
+        std::vector<std::exception_ptr> errors(workers);
+        auto work = [&](unsigned w) {
+            try {
+                for (uint32_t e = begin + w; e < end; e += workers)
+                    if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL)
+                        regions->findBricks(frame, e, lists[e - begin], frame.constants.compositionLower, boxes[e - begin],
+                                            BlendRegionFinder::kBrickLevels, stats[w], keeps[e - begin]);
+            } catch (...) {
+                errors[w] = std::current_exception();
+            }
+        };
+        auto start = std::chrono::steady_clock::now();
+        std::vector<std::thread> threads;
+        for (unsigned w = 1; w < workers; ++w) threads.emplace_back(work, w);
+        work(0);
+        for (auto& t : threads) t.join();
+        for (auto& err : errors)
+            if (err) std::rethrow_exception(err);
+        for (const BlendRegionStats& w : stats) {
+            plan.regionStats.entriesBlending += w.entriesBlending;
+            plan.regionStats.cellsTested += w.cellsTested;
+            plan.regionStats.cellsKept += w.cellsKept;
+        }
+        plan.regionStats.cpuMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    };
     for (uint32_t e = 0; e < frame.entries.size(); ++e) {
         gpu::GpuInstance& entry = frame.entries[e];
         if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
@@ -90,10 +151,12 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
         entry.brickSlotOffset = uint32_t(plan.slotTable.size());
         plan.bricksTotal += bo.brickCount;
         gpu::ContributorList list = gpu::gatherContributors(e);
-        BlendCells cells;
-        if (selective)
-            regions->findEntry(frame, e, list, frame.constants.compositionLower, BlendRegionFinder::kDefaultDepth,
-                               plan.regionStats, nullptr, &cells);
+        if (selective && e >= batchEnd) {
+            batchBegin = e;
+            batchEnd = uint32_t(std::min<size_t>(frame.entries.size(), size_t(e) + kRegionBatch));
+            testBatch(batchBegin, batchEnd);
+        }
+        const std::vector<uint8_t>& keep = selective ? keeps[e - batchBegin] : noKeep;
         for (uint32_t b = 0; b < bo.brickCount; ++b) {
             const gpu::GpuBrick& brick = set_->bricks[bo.firstBrick + b];
             Aabb local;
@@ -114,9 +177,9 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             for (uint32_t k = w.count; k < gpu::BRICK_MAX_CONTRIBUTORS; ++k) w.ids[k] = e;
             BrickState& bs = st.bricks[b];
             bool reached = w.count > 1;
-            // Selective scheme: only bricks that touch a kept cell of the instance's blend
-            // regions exist; the others are the instance's triangles, with no slot at all.
-            if (selective && !(reached && cells.overlaps(world))) {
+            // Selective scheme: only bricks where the blend can move the surface exist; the
+            // others are the instance's triangles, with no slot at all.
+            if (selective && !(reached && keep[b])) {
                 if (bs.slot != kNoSlot) release(bs.slot);
                 bs.slot = kNoSlot;
                 bs.contributors.clear();

@@ -13,9 +13,9 @@
 // update would compute; a frame where nothing moved refreshes nothing.
 // Full update (the thesis's scheme, for comparison): every brick of every instance has its own
 // slot and is refreshed every frame.
-// Selective scheme (FRAME_FLAG_BLEND_BRICKS, the default): only bricks that touch a kept cell of
-// the instance's blend regions (BlendRegionFinder::findEntry) have a slot and are refreshed (by either
-// update mode); every other brick has none (NO_BLEND_REGION in the slot table, no base slot) and
+// Selective scheme (FRAME_FLAG_BLEND_BRICKS, the default): only bricks where the blend can move
+// the instance's surface (BlendRegionFinder::findBricks: the blend-region test on the brick and
+// its sub-boxes) have a slot and are refreshed (by either update mode); every other brick has none (NO_BLEND_REGION in the slot table, no base slot) and
 // the trace skips it: there the instance is its triangles.
 #pragma once
 
@@ -41,6 +41,7 @@ struct BrickPlan {
 class BrickScheduler {
 public:
     static constexpr uint32_t kCompactMinSlots = 256; // below this, storage is not worth compacting
+    static constexpr uint32_t kRegionBatch = 256;     // selective: entries region-tested per batch
 
     explicit BrickScheduler(const BrickSetData& set) : set_(&set) {}
 

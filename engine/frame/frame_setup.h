@@ -37,15 +37,6 @@ struct BlendRegionStats {
     double cpuMs = 0.0;
 };
 
-// The finest octree cells kept for one entry by the region search, as a bitmap over the lattice
-// of its padded world box (Hybrid-B's scheduler gives slots only to bricks that touch one).
-struct BlendCells {
-    glm::vec3 lo{0.0f}, cell{0.0f}; // lattice origin and cell size (world)
-    uint32_t n = 0;                 // cells per axis; 0: none kept
-    std::vector<uint8_t> kept;      // n^3, x fastest
-    bool overlaps(const Aabb& box) const;
-};
-
 class BlendRegionFinder;
 
 const char* toString(PassKind pass);

@@ -5,6 +5,7 @@
 #include "frame/frame_setup.h"
 #include "frame/sdf_scene.h"
 #include "scene/scene.h"
+#include "sdf/brick_set.h"
 #include "sdf/sdf_cache.h"
 #include "shared/blend_regions.h"
 #include "shared/sdf_field.h"
@@ -112,6 +113,75 @@ TEST_CASE("blend regions hold every point near the blended surface where the ble
     CHECK(outsideShrunk > 100);
     CHECK(outside == 0);
     CHECK(listMismatch == 0);
+}
+
+TEST_CASE("Hybrid-B keeps every brick that holds a point near the blended surface where the blend differs from the union",
+          "[regions][bricks]") {
+    const Scene base = loadTestScene("scenes/default.json");
+    const SdfSceneData fields = buildSdfSceneData(base, {true, false}, defaultSdfCacheDir());
+    const BlendRegionFinder finder(fields.objects, fields.gridValues);
+    const GeometryBuffers geometry = buildGeometryBuffers(base.meshes);
+    std::mt19937 rng(23);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    const int kScenes = 150, kSamples = 400;
+    size_t moved = 0, outside = 0, movedCentreRule = 0, outsideCentreRule = 0;
+    uint64_t bricks = 0, kept = 0;
+    for (int sc = 0; sc < kScenes; ++sc) {
+        Scene s = randomScene(base, rng);
+        FrameDesc desc;
+        desc.width = desc.height = 8;
+        desc.pipeline = PipelineKind::HybridB;
+        BrickSetData set = buildBrickSet(s, fields.objects, fields.gridValues);
+        FrameData frame = prepareFrame(s, geometry, desc, &set.objectBounds);
+        const float band = frame.constants.compositionLower;
+        CpuTraceScene trace = CpuTraceScene::fromBuffers(geometry, frame.entries, frame.entryBvh, frame.regions);
+        CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
+        CpuTraceScene::Bind bindTrace(trace);
+        CpuSdfData::Bind bindSdf(sdf);
+        const uint32_t op = frame.constants.blendOperator;
+        const float radius = frame.constants.blendRadius;
+        for (uint32_t e = 0; e < frame.entries.size(); ++e) {
+            const gpu::GpuInstance& inst = frame.entries[e];
+            if (inst.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
+            gpu::ContributorList list = gpu::gatherContributors(e);
+            const gpu::GpuBrickObject& bo = set.objects[inst.objectIndex];
+            std::vector<Aabb> boxes(bo.brickCount);
+            for (uint32_t b = 0; b < bo.brickCount; ++b) {
+                boxes[b].lo = set.bricks[bo.firstBrick + b].lo;
+                boxes[b].hi = set.bricks[bo.firstBrick + b].hi;
+            }
+            std::vector<uint8_t> keep(bo.brickCount, 1);
+            BlendRegionStats stats;
+            finder.findBricks(frame, e, list, band, boxes, BlendRegionFinder::kBrickLevels, stats, keep);
+            bricks += bo.brickCount;
+            for (uint8_t k : keep) kept += k;
+            // A control rule that must be caught: keep a brick only where the blend moves the
+            // field at its centre.
+            std::vector<uint8_t> centreRule(bo.brickCount, 0);
+            for (uint32_t b = 0; b < bo.brickCount; ++b) {
+                glm::vec3 c = glm::vec3(inst.worldFromObject * glm::vec4(0.5f * (boxes[b].lo + boxes[b].hi), 1.0f));
+                gpu::FieldSample f = gpu::evalBlendedField(c, list, op, radius, false);
+                centreRule[b] = std::abs(f.distance - f.nearest) > 1e-6f ? 1 : 0;
+            }
+            for (int k = 0; k < kSamples && bo.brickCount > 0; ++k) {
+                uint32_t b = std::min(bo.brickCount - 1, uint32_t(u(rng) * float(bo.brickCount)));
+                glm::vec3 q = boxes[b].lo + (boxes[b].hi - boxes[b].lo) * glm::vec3(u(rng), u(rng), u(rng));
+                glm::vec3 p = glm::vec3(inst.worldFromObject * glm::vec4(q, 1.0f));
+                gpu::FieldSample f = gpu::evalBlendedField(p, list, op, radius, false);
+                if (!(std::abs(f.distance - f.nearest) > 1e-6f) || !(std::abs(f.distance) <= band)) continue;
+                ++moved;
+                outside += keep[b] ? 0 : 1;
+                ++movedCentreRule;
+                outsideCentreRule += centreRule[b] ? 0 : 1;
+            }
+        }
+    }
+    INFO("bricks kept " << kept << " of " << bricks << "; points where the blend moved the field near its surface: "
+                        << moved << ", in dropped bricks: " << outside << " (centre rule: " << outsideCentreRule << ")");
+    CHECK(moved > 2000);
+    CHECK(kept < bricks / 2); // the test drops bricks, so it could miss some
+    CHECK(outsideCentreRule > 20); // and a too-eager rule is caught
+    CHECK(outside == 0);
 }
 
 TEST_CASE("instances out of each other's reach have no blend regions; close ones do", "[regions]") {
