@@ -626,9 +626,11 @@ void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::file
                                          (info(m).pipeline == PipelineKind::HybridA || info(m).pipeline == PipelineKind::HybridB);
                         md << fmt(r->tlasGpuMs, 3) << " | " << fmt(r->brickUpdateGpuMs, 3) << " | " << fmt(r->traceGpuMs, 3)
                            << " | " << fmt(r->instanceBvhCpuMs, 3) << " | " << fmt(r->proximityCpuMs, 3) << " | "
-                           << (selective ? fmt(r->regionsAvg, 1) + ", " + fmt(r->regionCpuMs, 2) + " ms" +
-                                               (r->hasRegionPixels ? ", " + fmt(100.0 * r->regionPixelShare, 1) + " % of pixels" : "")
-                                         : "-")
+                           // Hybrid-B region-tests bricks (slotted in the last column): no region boxes.
+                           << (!selective ? "-"
+                               : hb       ? "bricks, " + fmt(r->regionCpuMs, 2) + " ms"
+                                          : fmt(r->regionsAvg, 1) + ", " + fmt(r->regionCpuMs, 2) + " ms" +
+                                                (r->hasRegionPixels ? ", " + fmt(100.0 * r->regionPixelShare, 1) + " % of pixels" : ""))
                            << " | "
                            << (hb ? fmt(r->bricksUpdatedAvg, 1) + " / " + fmt(r->bricksSlottedAvg, 1) + " / " +
                                         std::to_string(r->bricksTotal)

@@ -105,14 +105,23 @@ AovImage sourceMask(const AovImage& image) {
 }
 
 void printStats(const std::string& name, const FrameStats& s) {
+    // Hybrid-B's region test runs on bricks (kept = bricks given a slot by it), Hybrid-A's on
+    // the octree cells of the padded boxes, grouped into regions.
+    char regions[256];
+    if (s.bricksTotal > 0)
+        std::snprintf(regions, sizeof regions, "region test: %llu bricks kept, %llu boxes tested, for %u entries blending, %.3f ms CPU",
+                      (unsigned long long)s.regions.cellsKept, (unsigned long long)s.regions.cellsTested,
+                      s.regions.entriesBlending, s.regions.cpuMs);
+    else
+        std::snprintf(regions, sizeof regions, "blend regions %u, %llu cells kept, for %u entries blending (%llu cells tested, %.3f ms CPU)",
+                      s.regions.regions, (unsigned long long)s.regions.cellsKept, s.regions.entriesBlending,
+                      (unsigned long long)s.regions.cellsTested, s.regions.cpuMs);
     std::fprintf(stderr,
                  "meldrt: %s: frame %.2f ms wall; GPU tlas %.2f, bricks %.2f, trace %.2f ms%s; CPU instance BVH %.3f, "
-                 "proximity BVH %.3f ms; bricks updated %u of %u (%u slotted); blend regions %u, %llu cells kept, for %u "
-                 "entries blending (%llu cells tested, %.3f ms CPU)\n",
+                 "proximity BVH %.3f ms; bricks updated %u of %u (%u slotted); %s\n",
                  name.c_str(), s.frameCpuMs, s.tlasBuildGpuMs, s.brickUpdateGpuMs, s.traceGpuMs,
                  s.gpuTimestamps ? "" : " (no timestamps)", s.instanceBvhCpuMs, s.proximityCpuMs, s.bricksUpdated,
-                 s.bricksTotal, s.bricksSlotted, s.regions.regions, (unsigned long long)s.regions.cellsKept,
-                 s.regions.entriesBlending, (unsigned long long)s.regions.cellsTested, s.regions.cpuMs);
+                 s.bricksTotal, s.bricksSlotted, regions);
 }
 
 std::filesystem::path withSuffix(const std::filesystem::path& file, const std::string& suffix, const std::string& ext) {

@@ -162,7 +162,9 @@ struct Renderer::Impl {
             brickSlotCapacity = 0;
         }
         if (plan.slotCount > brickSlotCapacity) {
-            uint32_t capacity = std::max(plan.slotCount, brickSlotCapacity + brickSlotCapacity / 2);
+            // Grow by an eighth at least: animated scenes creep up a few slots a frame, and the
+            // slot storage is most of Hybrid-B's memory.
+            uint32_t capacity = std::max(plan.slotCount, brickSlotCapacity + brickSlotCapacity / 8);
             VkBufferUsageFlags usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
             Buffer words(ctx, VkDeviceSize(capacity) * gpu::BRICK_SLOT_WORDS * sizeof(uint32_t), usage,
                          MemoryCategory::SdfRecalculated);
