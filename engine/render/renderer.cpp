@@ -52,6 +52,12 @@ struct Renderer::Impl {
     std::unique_ptr<BrickSetData> brickSet;
     std::unique_ptr<BrickScheduler> brickScheduler;
     std::vector<AccelerationStructure> brickBlases; // per object (rt)
+    // Selective scheme (rt): per procedural entry, a BLAS of its slotted bricks alone, so a ray
+    // runs intersections only for the bricks that exist; rebuilt when the entry's slotted set
+    // changes. Address 0 (no slotted brick): an inactive TLAS instance.
+    std::vector<AccelerationStructure> entryBrickBlases;
+    std::vector<std::vector<uint32_t>> entryBrickSlotted; // the slotted bricks each BLAS holds
+    Buffer blendBricks;
     Buffer brickObjects, bricks, brickNodes, brickIndices, brickSlots, brickWords, brickActive, brickWork;
     uint32_t brickSlotCapacity = 0;
     uint64_t brickSlotLimit = UINT64_MAX; // most slots the budget holds (set with the brick set)
@@ -103,6 +109,7 @@ struct Renderer::Impl {
         brickActive = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
         brickWork = makeStorageBuffer(ctx, std::vector<gpu::GpuBrickWork>(1), MemoryCategory::Other);
         blendRegions = makeStorageBuffer(ctx, std::vector<gpu::GpuBlendRegion>(1), MemoryCategory::Other);
+        blendBricks = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
         createPipelines();
         createTimestamps();
     }
@@ -269,17 +276,54 @@ struct Renderer::Impl {
         return p.get();
     }
 
+    // Selective Hybrid-B on rt: each procedural entry's BLAS holds only its slotted bricks, and
+    // the blend-brick buffer maps its primitives back to bricks (bricks.rint).
+    void updateEntryBrickBlases(const FrameData& frame, const BrickPlan& plan) {
+        if (!rt || (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) == 0) return;
+        auto t0 = std::chrono::steady_clock::now();
+        entryBrickBlases.resize(frame.entries.size());
+        entryBrickSlotted.resize(frame.entries.size());
+        std::vector<uint32_t> lists(frame.entries.size(), 0); // per entry: offset of its list
+        for (size_t e = 0; e < frame.entries.size(); ++e) {
+            const gpu::GpuInstance& entry = frame.entries[e];
+            if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
+            const gpu::GpuBrickObject& bo = brickSet->objects[entry.objectIndex];
+            std::vector<uint32_t> slotted;
+            for (uint32_t b = 0; b < bo.brickCount; ++b)
+                if (plan.slotTable[entry.brickSlotOffset + b] != gpu::NO_BLEND_REGION) slotted.push_back(b);
+            lists[e] = uint32_t(lists.size());
+            lists.insert(lists.end(), slotted.begin(), slotted.end());
+            if (slotted == entryBrickSlotted[e] && (entryBrickBlases[e].address() != 0 || slotted.empty())) continue;
+            entryBrickSlotted[e] = slotted;
+            entryBrickBlases[e] = AccelerationStructure{};
+            if (slotted.empty()) continue;
+            std::vector<Aabb> boxes(slotted.size());
+            for (size_t k = 0; k < slotted.size(); ++k) {
+                boxes[k].lo = brickSet->bricks[bo.firstBrick + slotted[k]].lo;
+                boxes[k].hi = brickSet->bricks[bo.firstBrick + slotted[k]].hi;
+            }
+            entryBrickBlases[e] = buildProceduralBlas(ctx, boxes);
+        }
+        refillStorageBuffer(ctx, blendBricks, lists, MemoryCategory::BrickData);
+        stats.regionBlasMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    }
+
     std::vector<TlasEntry> tlasEntries(const FrameData& frame) const {
         std::vector<TlasEntry> out;
         bool brickEntries = frame.constants.pipeline == gpu::PIPELINE_HYBRID_B ||
                             frame.constants.pipeline == gpu::PIPELINE_HYBRID_B_SDF;
         bool regions = (frame.constants.flags & gpu::FRAME_FLAG_BLEND_REGIONS) != 0;
-        for (const gpu::GpuInstance& e : frame.entries) {
+        bool blendBricks = (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) != 0;
+        for (size_t i = 0; i < frame.entries.size(); ++i) {
+            const gpu::GpuInstance& e = frame.entries[i];
             bool procedural = (e.mask & gpu::MASK_HYBRID_PROCEDURAL) != 0;
-            // Address 0 is an inactive TLAS instance: an object without bricks, and the field
-            // entries of the selective scheme (kept so that custom index = entry index).
+            // Address 0 is an inactive TLAS instance: an object without bricks, an entry without
+            // slotted bricks, and the field entries of the selective scheme (kept so that custom
+            // index = entry index).
             VkDeviceAddress blas = !procedural   ? meshBlases[e.meshIndex].address()
                                    : regions      ? 0
+                                   : brickEntries && blendBricks
+                                       ? (i < entryBrickBlases.size() ? entryBrickBlases[i].address() : 0)
                                    : brickEntries ? brickBlases[e.objectIndex].address()
                                                   : proceduralBlases[e.objectIndex].address();
             out.push_back({e.worldFromObject, e.mask, procedural ? kProceduralHitGroup : kTriangleHitGroup, blas});
@@ -339,6 +383,7 @@ struct Renderer::Impl {
         buffers[gpu::BINDING_BRICKS] = &bricks;
         buffers[gpu::BINDING_BRICK_SLOTS] = &brickSlots;
         buffers[gpu::BINDING_BRICK_TEXELS] = &brickWords;
+        buffers[gpu::BINDING_BLEND_BRICKS] = &blendBricks;
         buffers[gpu::BINDING_BRICK_ACTIVE] = &brickActive;
         buffers[gpu::BINDING_BRICK_NODES] = &brickNodes;
         buffers[gpu::BINDING_BRICK_INDICES] = &brickIndices;
@@ -491,6 +536,7 @@ void Renderer::renderFrameImpl(const FrameDesc& desc) {
         m.stats.bricksUpdated = uint32_t(plan.work.size());
         m.stats.bricksTotal = plan.bricksTotal;
         m.stats.bricksSlotted = plan.ownSlots;
+        m.updateEntryBrickBlases(frame, plan);
         m.uploadBrickPlan(std::move(plan));
     }
     m.stats.regions = frame.regionStats;
