@@ -279,6 +279,7 @@ SHARED_INLINE bool intersectBrickEntryList(IN(FrameConstants) fc, uint entry, IN
     uint sp = 0u;
     stack[sp++] = bo.nodeOffset;
     bool found = false;
+    bool selective = (fc.flags & FRAME_FLAG_BLEND_BRICKS) != 0u;
     while (sp > 0u) {
         BvhNode node = fetchBrickNode(stack[--sp]);
         float tEnter;
@@ -291,6 +292,8 @@ SHARED_INLINE bool intersectBrickEntryList(IN(FrameConstants) fc, uint entry, IN
         }
         for (uint k = 0u; k < node.count; ++k) {
             uint brick = bo.firstBrick + fetchBrickIndex(bo.indexOffset + node.first + k);
+            // Selective scheme: a slotless brick is the triangles' (one read, not a brick's setup).
+            if (selective && fetchBrickSlot(inst.brickSlotOffset + brick - bo.firstBrick) == NO_BLEND_REGION) continue;
             float t;
             HybridHit h;
             if (intersectBrickList(fc, entry, brick, worldRay, tMin, tHit, shadow, t, h, list, true)) {
