@@ -133,7 +133,7 @@ struct Search {
     // Returns 0 when it cannot; otherwise the contributors (bit k: list entry k) that can change
     // the blend in the cell. The others are exact no-ops there: a hard fold that keeps the
     // running value returns it bit for bit (smoothMinQuadratic's term is 0, its weights 1 and 0),
-    // and an LSE term past the reach adds less than a quarter ulp. The entry (bit 0) is kept.
+    // and an LSE term the reach or more above the minimum weighs exactly 0. The entry (bit 0) is kept.
     uint32_t mayBlend(const glm::vec3& c, float h) {
         ++tested;
         if (!(radius > 0.0f)) return 0; // both operators are the hard minimum
@@ -164,10 +164,10 @@ struct Search {
         if (!(blendLo <= band && blendHi >= -band)) return 0;
         uint32_t mask = 1u;
         if (op == gpu::BLEND_LSE) {
-            // Terms further than the reach over the smallest distance add nothing in float.
+            // Terms the reach or more above the smallest distance weigh exactly 0 (sdf_blend.h).
             uint32_t matter = 0;
             for (size_t j = 0; j < ks.size(); ++j)
-                if (lo[j] < unionHi + gpu::LSE_REACH_RADII * radius) {
+                if (lo[j] < unionHi + gpu::lseReach(radius)) {
                     ++matter;
                     mask |= 1u << j;
                 }

@@ -24,10 +24,11 @@
 //   nearest c: whatever the others folded before c made of themselves lies at least
 //   gap - (n - 2) k / 4 = k above c, so c's fold is a hard minimum, and so is every fold after
 //   it: B = U.
-// LSE: it never equals the minimum in exact arithmetic; in float it does once every other term
-//   exp(-s gap) falls below a quarter ulp of 1 (2^-26): gap >= 26 ln 2 / s = 6.5 k (with
-//   s = 4 ln 2 / k). That is the reach chosen here (LSE_REACH_RADII = 6.5). Its dip is at most
-//   ln(n) / s. The weights of normals and colours past that reach are below 2^-26 relative.
+// LSE (sdf_blend.h): a term's weight is exactly 0 once it lies the reach R = lseReach(k) =
+//   LSE_REACH_RADII k or more above the minimum (the fade phi), so with every other contributor
+//   at least gap = R beyond the nearest the weight sum is exactly 1 and B = U. The dip is at
+//   most ln(n) / s (the fade only shrinks weights). Past the reach normals and colours get
+//   exactly no weight either. (Before the fade, plain LSE needed 6.5 k to round to the minimum.)
 #ifndef MELDRT_SHARED_BLEND_REGIONS_H
 #define MELDRT_SHARED_BLEND_REGIONS_H
 
@@ -36,8 +37,6 @@
 #include "sdf_blend.h"
 
 MELDRT_NAMESPACE_BEGIN
-
-SHARED_CONST float LSE_REACH_RADII = 6.5f;
 
 // Most the blend of n contributors lies below their plain union.
 SHARED_INLINE float blendMaxDip(uint op, float radius, uint n) {
@@ -50,7 +49,7 @@ SHARED_INLINE float blendMaxDip(uint op, float radius, uint n) {
 // union.
 SHARED_INLINE float blendReachGap(uint op, float radius, uint n) {
     if (!(radius > 0.0f) || n < 2u) return 0.0f;
-    if (op == BLEND_LSE) return LSE_REACH_RADII * radius;
+    if (op == BLEND_LSE) return lseReach(radius);
     return radius * (1.0f + 0.25f * float(n - 2u));
 }
 

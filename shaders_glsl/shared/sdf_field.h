@@ -120,15 +120,14 @@ SHARED_INLINE float contributorDistance(IN(GpuInstance) inst, IN(GpuSdfObject) o
 // whose running value is runningDistance (quadratic: the blend so far; LSE: the minimum so far)
 // and whose nearest contributor is at `nearest` exactly as it is, so it need not be sampled:
 // quadratic: a fold at least the radius above the running value is a hard minimum that keeps it
-// (smoothMinQuadratic's term is 0 and its weights 1 and 0, bit for bit); LSE: a term more than
-// LSE_SKIP_RADII radii above the minimum weighs below 2^-26, less than a quarter ulp of the
-// weight sum (>= 1). Not above the nearest distance either, so that stays too.
-SHARED_CONST float LSE_SKIP_RADII = 6.5f; // the LSE reach of blend_regions.h
-
+// (smoothMinQuadratic's term is 0 and its weights 1 and 0, bit for bit); LSE: a term at least
+// the reach lseReach(radius) above the running minimum is at least that far above the final
+// minimum too, and its weight is exactly 0 (sdf_blend.h), so leaving it out changes no bit.
+// Not above the nearest distance either, so that stays too.
 SHARED_INLINE bool blendSkips(float lowerBound, float runningDistance, float nearest, uint count, uint op,
                               float radius) {
     if (count == 0u || !(lowerBound >= nearest)) return false;
-    float reach = op == BLEND_LSE ? LSE_SKIP_RADII * radius : max(radius, 0.0f);
+    float reach = max(op == BLEND_LSE ? lseReach(radius) : radius, 0.0f);
     return lowerBound - runningDistance >= reach;
 }
 
@@ -141,12 +140,18 @@ SHARED_INLINE float contributorLowerBound(IN(GpuInstance) inst, IN(vec3) pObject
 // Blended field at world point pWorld over the contributors of `list` (in list order), with
 // operator op (BLEND_*) and radius in world units. fine selects the fine grids. Contributors
 // without a field (SDF_KIND_NONE) are skipped; no contributor at all gives SDF_FAR_DISTANCE.
-// The loops run to list.count (<= MAX_BLEND_CONTRIBUTORS, see ContributorList), not to the
-// constant: with a constant trip count the shader compiler unrolls the whole field evaluation
-// MAX_BLEND_CONTRIBUTORS times (on llvmpipe that took a test kernel from 7 s to 67 s to compile).
+// The loops run to list.count (<= MAX_BLEND_CONTRIBUTORS, see ContributorList) or to the
+// number of terms, not to the constant: with a constant trip count the shader compiler unrolls
+// the whole field evaluation MAX_BLEND_CONTRIBUTORS times (on llvmpipe that took a test kernel
+// from 7 s to 67 s to compile).
+// Quadratic: one pass, normals folded as they come. LSE: a first pass of distances (as
+// evalBlendedDistance), then a second one that samples the normal of each term whose weight is
+// not 0 (past the reach a contributor costs no normal).
 SHARED_INLINE FieldSample evalBlendedField(IN(vec3) pWorld, IN(ContributorList) list, uint op, float radius,
                                            bool fine) {
     BlendAccumulator acc = blendInit();
+    bool lse = op == BLEND_LSE;
+    uint slots[MAX_BLEND_CONTRIBUTORS]; // LSE: the list index of each term
     for (uint k = 0u; k < list.count; ++k) {
         GpuInstance inst = fetchInstance(list.ids[k]);
         GpuSdfObject obj = fetchSdfObject(inst.objectIndex);
@@ -154,10 +159,26 @@ SHARED_INLINE FieldSample evalBlendedField(IN(vec3) pWorld, IN(ContributorList) 
         vec3 p = instanceObjectPoint(inst, pWorld);
         // Far contributors change nothing (blendSkips): their grids are not read.
         if (blendSkips(contributorLowerBound(inst, p), acc.dist.distance, acc.nearest, acc.dist.count, op, radius)) continue;
+        float d = contributorDistance(inst, obj, p, fine);
+        if (lse) {
+            uint i = blendAddLseDistance(acc, d, radius);
+            if (i < MAX_BLEND_CONTRIBUTORS) slots[i] = k;
+            continue;
+        }
         vec3 n = sdfSafeNormalize(mat3(inst.worldFromObject) * objectFieldNormal(obj, p, fine), vec3(0.0f, 1.0f, 0.0f));
-        blendAdd(acc, contributorDistance(inst, obj, p, fine), n, inst.color, op, radius);
+        blendAdd(acc, d, n, inst.color, op, radius);
     }
-    return blendFinish(acc, op, radius);
+    if (!lse) return blendFinishFolded(acc, op, radius);
+    for (uint i = 0u; i < acc.dist.count; ++i) {
+        float w = distanceBlendWeight(acc.dist, i, radius);
+        if (!(w > 0.0f)) continue;
+        GpuInstance inst = fetchInstance(list.ids[slots[i]]);
+        GpuSdfObject obj = fetchSdfObject(inst.objectIndex);
+        vec3 p = instanceObjectPoint(inst, pWorld);
+        vec3 n = sdfSafeNormalize(mat3(inst.worldFromObject) * objectFieldNormal(obj, p, fine), vec3(0.0f, 1.0f, 0.0f));
+        blendMixLse(acc, i, w, n, inst.color);
+    }
+    return blendFinishLse(acc, radius);
 }
 
 // Distance of evalBlendedField, with the same arithmetic, without normals and colours.
