@@ -152,10 +152,10 @@ FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, cons
         uint32_t entry = uint32_t(frame.entries.size());
         frame.entries.push_back(makeGpuInstance(world, obj.meshIndex, mask, obj.color, scene.instances[i].objectIndex));
         if (mask == gpu::MASK_HYBRID_PROCEDURAL) {
-            float pad = scene.blend.radius / frame.entries.back().scale;
+            float pad = sceneBlendPadding(scene) / frame.entries.back().scale;
             entryBoxes.push_back(instanceWorldBounds(world, bricks ? (*proceduralBoxes)[scene.instances[i].objectIndex]
                                                                    : paddedCube(pad)));
-            Aabb padded = paddedFieldBounds(world, scene.blend.radius);
+            Aabb padded = paddedFieldBounds(world, sceneBlendPadding(scene));
             frame.entryBounds.push_back(toGpuBox(padded));
             paddedBoxes.push_back(padded);
             proceduralIds.push_back(entry);

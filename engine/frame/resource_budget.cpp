@@ -5,6 +5,7 @@
 #include "frame/sdf_scene.h"
 #include "scene/json_fields.h"
 #include "sdf/brick_set.h"
+#include "sdf/cpu_sdf_data.h"
 #include "sdf/sdf_cache.h"
 #include "shared/gpu_types.h"
 
@@ -157,7 +158,7 @@ void checkOverlap(const Scene& scene, const ResourceLimits& limits) {
     for (uint32_t i = 0; i < scene.instances.size(); ++i) {
         const Instance& in = scene.instances[i];
         if (scene.objects[in.objectIndex].type != ObjectType::Hybrid) continue;
-        float reach = (gpu::MODEL_HALF_EXTENT * std::sqrt(3.0f)) * in.scale + scene.blend.radius + in.animation.amplitude;
+        float reach = (gpu::MODEL_HALF_EXTENT * std::sqrt(3.0f)) * in.scale + sceneBlendPadding(scene) + in.animation.amplitude;
         Aabb b;
         b.lo = in.position - glm::vec3(reach);
         b.hi = in.position + glm::vec3(reach);

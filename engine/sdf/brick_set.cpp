@@ -48,7 +48,7 @@ Lattice makeLattice(uint32_t resolution, float pad) {
 float brickPadding(const Scene& scene, uint32_t objectIndex) {
     float pad = 0.0f;
     for (const Instance& in : scene.instances)
-        if (in.objectIndex == objectIndex) pad = std::max(pad, scene.blend.radius / in.scale);
+        if (in.objectIndex == objectIndex) pad = std::max(pad, sceneBlendPadding(scene) / in.scale);
     return pad;
 }
 

@@ -2,6 +2,7 @@
 #include "sdf/cpu_sdf_data.h"
 
 #include "core/error.h"
+#include "scene/scene.h"
 #include "shared/proximity.h"
 #include "shared/sdf_field.h"
 
@@ -27,6 +28,11 @@ void checkGrid(const std::vector<float>& values, uint32_t offset, uint32_t n, si
 
 CpuSdfData::Bind::Bind(const CpuSdfData& data) : previous_(tlSdf) { tlSdf = &data; }
 CpuSdfData::Bind::~Bind() { tlSdf = previous_; }
+
+float sceneBlendPadding(const Scene& scene) {
+    uint32_t op = scene.blend.op == BlendOperator::Lse ? gpu::BLEND_LSE : gpu::BLEND_QUADRATIC;
+    return gpu::blendPadding(op, scene.blend.radius);
+}
 
 Aabb paddedFieldBounds(const glm::mat4& worldFromObject, float pad) {
     const float h = gpu::MODEL_HALF_EXTENT;

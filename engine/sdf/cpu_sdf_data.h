@@ -13,6 +13,8 @@
 
 namespace meldrt {
 
+struct Scene;
+
 struct CpuSdfData {
     std::vector<float> gridValues;             // fetchGridValue: every object's dense grids
     std::vector<gpu::GpuSdfObject> objects;    // fetchSdfObject: one per scene object
@@ -37,6 +39,11 @@ struct CpuSdfData {
 // The world box of an instance's object cube [-0.4, 0.4]^3 (where every object surface lies),
 // padded by `pad` world units on every side.
 Aabb paddedFieldBounds(const glm::mat4& worldFromObject, float pad);
+
+// The scene's blend padding, world units: gpu::blendPadding (shaders_glsl/shared/sdf_blend.h)
+// of its operator and radius, the one padding of every proximity box and every volume that must
+// hold the contributors that matter (the radius for the quadratic form, 2.125 radii for LSE).
+float sceneBlendPadding(const Scene& scene);
 
 // Checks and assembles: instanceBounds from paddedBoxes (one per instance), and the proximity
 // BVH over every instance whose object has a field (kind != SDF_KIND_NONE). Throws Error on
