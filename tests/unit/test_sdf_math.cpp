@@ -309,7 +309,7 @@ TEST_CASE("LSE is order independent; pairwise quadratic blending is not", "[sdf-
     CHECK(std::fabs(l1 - l2) <= 1e-6f);
 }
 
-TEST_CASE("LSE: sharpness 4 ln 2 / radius, softmax weights, stable for any magnitude", "[sdf-math]") {
+TEST_CASE("LSE: sharpness 4 ln 2 / radius, faded softmax weights, stable for any magnitude", "[sdf-math]") {
     Rng rng(606);
     // Two equal distances dip by radius / 4 (like the quadratic form); n equal ones by
     // (radius / 4) log2 n.
@@ -319,7 +319,14 @@ TEST_CASE("LSE: sharpness 4 ln 2 / radius, softmax weights, stable for any magni
             float d = blendAll(cs, gpu::BLEND_LSE, radius).distance;
             CHECK(std::fabs(d - (0.25f - 0.25f * radius * std::log2(float(n)))) < 1e-6f);
         }
-    // Weights against double-precision softmax, read back through one-hot colours.
+    // Weights against double-precision softmax times the fade (sdf_blend.h), read back through
+    // one-hot colours.
+    auto fade = [](double u, double radius) {
+        double t = u / (double(gpu::LSE_REACH_RADII) * radius);
+        if (t >= 1.0) return 0.0;
+        double x = std::clamp((t - gpu::LSE_FADE_START) / (1.0 - gpu::LSE_FADE_START), 0.0, 1.0);
+        return 1.0 - x * x * (3.0 - 2.0 * x);
+    };
     for (int i = 0; i < 1000; ++i) {
         float radius = uniform(rng, 0.01f, 0.5f);
         std::vector<Contribution> cs;
@@ -330,7 +337,8 @@ TEST_CASE("LSE: sharpness 4 ln 2 / radius, softmax weights, stable for any magni
         }
         double s = 4.0 * std::log(2.0) / radius, m = std::min({cs[0].d, cs[1].d, cs[2].d}), sum = 0;
         double w[3];
-        for (int k = 0; k < 3; ++k) sum += (w[k] = std::exp(-s * (double(cs[k].d) - m)));
+        for (int k = 0; k < 3; ++k)
+            sum += (w[k] = std::exp(-s * (double(cs[k].d) - m)) * fade(double(cs[k].d) - m, radius));
         gpu::FieldSample b = blendAll(cs, gpu::BLEND_LSE, radius);
         for (int k = 0; k < 3; ++k) CHECK(std::fabs(b.color[k] - w[k] / sum) < 1e-5);
         CHECK(std::fabs(b.distance - (m - std::log(sum) / s)) < 1e-5);
@@ -343,7 +351,8 @@ TEST_CASE("LSE: sharpness 4 ln 2 / radius, softmax weights, stable for any magni
         std::vector<Contribution> cs = {{base, {1, 0, 0}, {1, 0, 0}}, {base + 1e-3f, {0, 1, 0}, {0, 1, 0}}};
         gpu::FieldSample b = blendAll(cs, gpu::BLEND_LSE, 1e-3f);
         double s = 4.0 * std::log(2.0) / 1e-3;
-        double expect = double(base) - std::log(1.0 + std::exp(-s * 1e-3)) / s;
+        double u = double(cs[1].d) - double(cs[0].d); // 1e-3 up to float spacing: in the fade
+        double expect = double(base) - std::log(1.0 + std::exp(-s * u) * fade(u, 1e-3)) / s;
         CHECK(std::isfinite(b.distance));
         CHECK(std::fabs(b.distance - expect) < 2e-3); // float spacing at 1e4 is 1e-3
     }
