@@ -27,21 +27,27 @@
 //   Why the fade: plain LSE never equals the minimum, so any cut-off of far contributors (the
 //   proximity lists, the skips) was a jump in the field; with phi a contributor's weight reaches
 //   exactly 0 at u = R, continuously and with a continuous derivative, so cutting it there changes
-//   nothing. Near the minimum (u <= LSE_FADE_START R) phi = 1 and the blend is the plain LSE;
-//   there also the argmin can switch without a kink (all tied terms are plain exponentials).
+//   nothing. Near the minimum (u <= LSE_FADE_START R) phi = 1 and the blend is the plain LSE.
 //   The minimum's own weight is exactly 1, so sum_j w_j is in [1, n]: nothing overflows or
 //   underflows for any distance magnitude, the dip is at most ln(n) / s, and a single contributor
 //   returns its distance exactly (ln 1 = 0). Terms are summed in list order: order independent up
-//   to rounding. The weights w_j / sum mix normals and colours.
+//   to rounding. The weights w_j / sum mix colours. Normals are mixed by the partial
+//   derivatives below (the exact gradient direction, as the quadratic form's weights are): w_j
+//   alone would no longer be the gradient inside the fade band (measured: 21 % of random points
+//   of tests/unit/test_sdf_math.cpp's distance-bound test off the finite-difference normal by
+//   more than 1e-2).
 //   Lipschitz: with g(u) = exp(-s u) phi(u / R), S = sum_j g(u_j) and k the argmin,
 //     dd/dd_j = -g'(u_j) / (s S) = exp(-s u_j) (phi - phi' / (s R)) / S >= 0   (j != k, phi' <= 0),
-//     dd/dd_k = 1 - sum_{j != k} dd/dd_j,
-//   so the partials sum to 1, and dd/dd_k >= 0 iff sum_{j != k} h(u_j) <= 1 with
-//   h(u) = exp(-s u) |phi'(u / R)| / (s R). With R = 1.25 radius (s R = 5 ln 2) and
-//   LSE_FADE_START = 0.5, max h = 0.0766 (at t ~ 0.65), so even MAX_BLEND_CONTRIBUTORS - 1 = 7
-//   other terms all at that worst t give 0.536 <= 1: d is non-decreasing in every input with
-//   partials summing to 1, i.e. 1-Lipschitz, for every list. (R = 1 radius fails: for any fade
-//   start, 7 max h >= 1.057 with this phi, so 8 contributors could make dd/dd_k < 0.) The
+//     dd/dd_k = 1 - sum_{j != k} dd/dd_j = (1 - sum_{j != k} h(u_j)) / S,
+//   h(u) = exp(-s u) |phi'(u / R)| / (s R). So the partials sum to 1, and dd/dd_k >= 0 iff
+//   sum_{j != k} h(u_j) <= 1. With R = 1.25 radius (s R = 5 ln 2) and LSE_FADE_START = 0.5,
+//   max h = 0.0766 (at t ~ 0.66), so even MAX_BLEND_CONTRIBUTORS - 1 = 7 other terms all at
+//   that worst t give 7 h = 0.536 <= 1 (dd/dd_k >= 0.30 there): d is non-decreasing in every
+//   input with partials summing to 1, i.e. 1-Lipschitz, for every list (tested numerically in
+//   tests/unit/test_lse_fade.cpp). (R = 1 radius fails: for any fade start, 7 max h >= 1.057
+//   with this phi, so 8 contributors could make dd/dd_k < 0.) Where two inputs tie for the
+//   minimum while a third is inside the fade band, m = min switches and the partials jump (d
+//   stays continuous, both sides' partials are >= 0 and sum to 1); elsewhere d is C1. The
 //   fade start 0.5 minimises max h for R = 1.25 (0.45..0.6 are within 2 %) and keeps the close
 //   range (u <= 0.625 radius, weights >= 0.18) exactly the plain LSE.
 //   Evaluated in two passes, because m is the minimum over all terms: DistanceBlend stores the
@@ -88,6 +94,17 @@ SHARED_INLINE float lseWeight(float u, float radius) {
     if (!(u < reach)) return 0.0f;
     float x = clamp((u / reach - LSE_FADE_START) / (1.0f - LSE_FADE_START), 0.0f, 1.0f);
     return exp(-lseSharpness(radius) * u) * (1.0f - x * x * (3.0f - 2.0f * x));
+}
+
+// The part of a term's gradient weight the fade adds, exp(-s u) |phi'(u / R)| / (s R) (h in the
+// derivation above): term j's partial derivative is (lseWeight + this) / S for every term but
+// the minimum's, whose partial is 1 minus theirs. 0 outside the fade band.
+SHARED_INLINE float lseFadeSlope(float u, float radius) {
+    float reach = lseReach(radius);
+    if (!(u < reach)) return 0.0f;
+    float x = clamp((u / reach - LSE_FADE_START) / (1.0f - LSE_FADE_START), 0.0f, 1.0f);
+    float s = lseSharpness(radius);
+    return exp(-s * u) * (6.0f * x * (1.0f - x) / (1.0f - LSE_FADE_START)) / (s * reach);
 }
 
 // The LSE distance from the minimum m and the weight sum (>= 1).
@@ -200,7 +217,8 @@ struct BlendAccumulator {
     vec3 color;         // weighted sum of contributor colours
     vec3 nearestNormal; // normal of the smallest distance: fallback when the sum cancels out
     float nearest;
-    float lseWeightSum; // LSE: sum of the weights mixed into normal and color
+    float lseWeightSum; // LSE: sum of the weights mixed into color
+    float lseSlopeSum;  // LSE: sum of the fade slopes mixed into normal (see blendMixLse)
     vec3 normals[MAX_BLEND_CONTRIBUTORS]; // LSE (blendAdd only): the inputs, for the finish
     vec3 colors[MAX_BLEND_CONTRIBUTORS];
 };
@@ -213,6 +231,7 @@ SHARED_INLINE BlendAccumulator blendInit() {
     acc.nearestNormal = vec3(0.0f, 1.0f, 0.0f);
     acc.nearest = SDF_FAR_DISTANCE;
     acc.lseWeightSum = 0.0f;
+    acc.lseSlopeSum = 0.0f;
     for (uint i = 0u; i < MAX_BLEND_CONTRIBUTORS; ++i) {
         acc.normals[i] = vec3(0.0f);
         acc.colors[i] = vec3(0.0f);
@@ -229,14 +248,22 @@ SHARED_INLINE uint blendAddLseDistance(INOUT(BlendAccumulator) acc, float d, flo
     return index < acc.dist.count ? index : MAX_BLEND_CONTRIBUTORS;
 }
 
-// Second pass of an LSE blend: mixes term i (weight w = distanceBlendWeight(acc.dist, i, radius))
-// with normal n and colour c. Call in term order for every term whose weight is not 0 (and for
-// the nearest term, whose weight is 1, always).
-SHARED_INLINE void blendMixLse(INOUT(BlendAccumulator) acc, uint i, float w, IN(vec3) n, IN(vec3) c) {
+// LSE: the fade slope of term i (lseFadeSlope; 0 for the hard minimum).
+SHARED_INLINE float distanceBlendSlope(IN(DistanceBlend) acc, uint i, float radius) {
+    if (!(radius > 0.0f)) return 0.0f;
+    return lseFadeSlope(acc.terms[i] - acc.distance, radius);
+}
+
+// Second pass of an LSE blend: mixes term i (weight w = distanceBlendWeight(acc.dist, i, radius),
+// fade slope h = distanceBlendSlope(acc.dist, i, radius)) with normal n and colour c. Call in
+// term order for every term whose weight is not 0 (the nearest term's is 1). The normal sum is
+// S times the gradient: sum_j (w_j + h_j) n_j - (sum_j h_j) n_k (h_k = 0), see the derivation.
+SHARED_INLINE void blendMixLse(INOUT(BlendAccumulator) acc, uint i, float w, float h, IN(vec3) n, IN(vec3) c) {
     if (i == acc.dist.nearestIndex) acc.nearestNormal = n;
-    acc.normal += n * w;
+    acc.normal += n * (w + h);
     acc.color += c * w;
     acc.lseWeightSum += w;
+    acc.lseSlopeSum += h;
 }
 
 // Adds one contributor: world distance d, unit world normal n, colour c.
@@ -262,7 +289,7 @@ SHARED_INLINE void blendAdd(INOUT(BlendAccumulator) acc, float d, IN(vec3) n, IN
 SHARED_INLINE FieldSample blendFinishLse(IN(BlendAccumulator) acc, float radius) {
     FieldSample s;
     s.distance = distanceBlendFinishLse(acc.dist, acc.lseWeightSum, radius);
-    s.normal = sdfSafeNormalize(acc.normal, acc.nearestNormal);
+    s.normal = sdfSafeNormalize(acc.normal - acc.nearestNormal * acc.lseSlopeSum, acc.nearestNormal);
     s.color = acc.dist.count == 0u ? vec3(0.0f) : acc.color / acc.lseWeightSum;
     s.nearest = acc.nearest;
     return s;
@@ -285,7 +312,7 @@ SHARED_INLINE FieldSample blendFinish(IN(BlendAccumulator) acc, uint op, float r
         BlendAccumulator mixed = acc;
         for (uint i = 0u; i < acc.dist.count; ++i) {
             float w = distanceBlendWeight(acc.dist, i, radius);
-            if (w > 0.0f) blendMixLse(mixed, i, w, acc.normals[i], acc.colors[i]);
+            if (w > 0.0f) blendMixLse(mixed, i, w, distanceBlendSlope(acc.dist, i, radius), acc.normals[i], acc.colors[i]);
         }
         return blendFinishLse(mixed, radius);
     }

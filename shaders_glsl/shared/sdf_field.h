@@ -176,7 +176,7 @@ SHARED_INLINE FieldSample evalBlendedField(IN(vec3) pWorld, IN(ContributorList) 
         GpuSdfObject obj = fetchSdfObject(inst.objectIndex);
         vec3 p = instanceObjectPoint(inst, pWorld);
         vec3 n = sdfSafeNormalize(mat3(inst.worldFromObject) * objectFieldNormal(obj, p, fine), vec3(0.0f, 1.0f, 0.0f));
-        blendMixLse(acc, i, w, n, inst.color);
+        blendMixLse(acc, i, w, distanceBlendSlope(acc.dist, i, radius), n, inst.color);
     }
     return blendFinishLse(acc, radius);
 }

@@ -342,8 +342,20 @@ TEST_CASE("LSE: sharpness 4 ln 2 / radius, faded softmax weights, stable for any
         gpu::FieldSample b = blendAll(cs, gpu::BLEND_LSE, radius);
         for (int k = 0; k < 3; ++k) CHECK(std::fabs(b.color[k] - w[k] / sum) < 1e-5);
         CHECK(std::fabs(b.distance - (m - std::log(sum) / s)) < 1e-5);
+        // Normals: the gradient, sum_k (w_k + h_k) n_k - (sum_k h_k) n_min with the fade's slope
+        // term h (sdf_blend.h; 0 outside the fade band and for the minimum).
+        auto slope = [&](double u) {
+            double reach = double(gpu::LSE_REACH_RADII) * radius, t = u / reach;
+            if (t >= 1.0 || t <= gpu::LSE_FADE_START) return 0.0;
+            double x = (t - gpu::LSE_FADE_START) / (1.0 - gpu::LSE_FADE_START);
+            return std::exp(-s * u) * 6.0 * x * (1.0 - x) / (1.0 - gpu::LSE_FADE_START) / (s * reach);
+        };
+        int kmin = int(std::min_element(cs.begin(), cs.end(), [](auto& a, auto& b) { return a.d < b.d; }) - cs.begin());
         glm::dvec3 nsum(0.0);
-        for (int k = 0; k < 3; ++k) nsum += w[k] * glm::dvec3(cs[k].n);
+        for (int k = 0; k < 3; ++k) {
+            double h = slope(double(cs[k].d) - m);
+            nsum += (w[k] + h) * glm::dvec3(cs[k].n) - h * glm::dvec3(cs[kmin].n);
+        }
         if (glm::length(nsum) > 1e-3 * sum) CHECK(maxAbsDiff(b.normal, glm::vec3(glm::normalize(nsum))) < 1e-4f);
     }
     // Magnitudes where exp(-s d) alone would underflow (s d ~ 1e7) or overflow (s d ~ -1e7).
