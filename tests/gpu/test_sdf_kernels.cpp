@@ -285,6 +285,85 @@ TEST_CASE("GPU primitives and blend operators match their C++ build", "[gpu][ker
         n.check();
         c.check();
     }
+
+    // LSE with 2..8 contributors around the reach: most terms inside the fade band
+    // (LSE_FADE_START to 1 reach above the minimum) or just past it, and a sweep of one
+    // contributor across the reach, whose GPU results must change by O(step) per step.
+    {
+        const uint32_t random = 8192, sweep = 4096, count = random + sweep;
+        const uint32_t stride = 3 + 7 * gpu::MAX_BLEND_CONTRIBUTORS;
+        const float sweepRadius = 0.2f, sweepReach = gpu::lseReach(sweepRadius);
+        const float sweepFrom = 0.4f * sweepReach, sweepStep = 0.8f * sweepReach / float(sweep - 1);
+        Words in;
+        std::vector<gpu::FieldSample> expect;
+        uint64_t inBand = 0, pastReach = 0, terms = 0;
+        for (uint32_t i = 0; i < count; ++i) {
+            bool swept = i >= random;
+            uint32_t n = swept ? 4 : 2 + below(rng, gpu::MAX_BLEND_CONTRIBUTORS - 1);
+            float radius = swept ? sweepRadius : uniform(rng, 0.02f, 0.5f), reach = gpu::lseReach(radius);
+            float m = uniform(rng, -0.3f, 0.3f);
+            in.u(n);
+            in.u(gpu::BLEND_LSE);
+            in.f(radius);
+            gpu::BlendAccumulator acc = gpu::blendInit();
+            for (uint32_t k = 0; k < gpu::MAX_BLEND_CONTRIBUTORS; ++k) {
+                float d = k == 0 ? m : m + uniform(rng, 0.3f, 1.3f) * reach;
+                glm::vec3 nrm = randomUnit(rng), c = randomVec(rng, 0, 1);
+                if (swept) { // fixed contributors, the second one swept
+                    const float fixedD[] = {0.0f, 0.0f, 0.03f, 0.3f};
+                    d = k == 1 ? sweepFrom + float(i - random) * sweepStep : (k < 4 ? fixedD[k] : 1.0f);
+                    nrm = glm::normalize(glm::vec3(k == 0 ? 1.0f : -0.3f, k == 2 ? 1.0f : 0.2f, k == 3 ? 1.0f : 0.1f));
+                    c = glm::vec3(k == 0 ? 1.0f : 0.0f, k == 1 ? 1.0f : 0.0f, k >= 2 ? 1.0f : 0.0f);
+                }
+                in.f(d);
+                in.v(nrm);
+                in.v(c);
+                if (k < n) {
+                    gpu::blendAdd(acc, d, nrm, c, gpu::BLEND_LSE, radius);
+                    if (k > 0 && !swept) {
+                        ++terms;
+                        float u = d - m;
+                        inBand += u >= gpu::LSE_FADE_START * reach && u < reach ? 1 : 0;
+                        pastReach += u >= reach ? 1 : 0;
+                    }
+                }
+            }
+            expect.push_back(gpu::blendFinish(acc, gpu::BLEND_LSE, radius));
+        }
+        INFO(terms << " non-minimum terms, " << inBand << " in the fade band, " << pastReach << " past the reach");
+        CHECK(inBand * 2 > terms);
+        CHECK(pastReach * 10 > terms);
+        std::vector<uint32_t> out = kernels.run(paramsOf(Blend, count, stride, 7), in, none);
+        Tally d{"LSE fade distance", kDistanceTol}, n{"LSE fade normal", kNormalTol}, c{"LSE fade colour", kDistanceTol};
+        float jumpD = 0.0f, jumpN = 0.0f, jumpC = 0.0f;
+        for (uint32_t i = 0; i < count; ++i) {
+            Reader r{out, size_t(i) * 7};
+            d.add(r.f(0), expect[i].distance);
+            n.add(r.v(1), expect[i].normal);
+            c.add(r.v(4), expect[i].color);
+            if (i > random) {
+                Reader q{out, size_t(i - 1) * 7};
+                jumpD = std::max(jumpD, std::fabs(r.f(0) - q.f(0)));
+                for (int a = 0; a < 3; ++a) {
+                    jumpN = std::max(jumpN, std::fabs(r.v(1)[a] - q.v(1)[a]));
+                    jumpC = std::max(jumpC, std::fabs(r.v(4)[a] - q.v(4)[a]));
+                }
+            }
+        }
+        d.check();
+        n.check();
+        c.check();
+        // The old operator cut the swept term off with weight 16^-2 (its proximity padding):
+        // a colour jump of ~2e-3 in one step. Here each step of 2.4e-4 radius moves it by O(step).
+        INFO("GPU sweep across the reach: largest step change distance " << jumpD << ", normal " << jumpN << ", colour "
+                                                                          << jumpC << " (step " << sweepStep << ")");
+        CHECK(jumpD <= 1.01f * sweepStep + 1e-6f);
+        CHECK(jumpN <= 30.0f * sweepStep / sweepRadius);
+        CHECK(jumpC <= 30.0f * sweepStep / sweepRadius);
+        // Past the reach the swept term has no weight: the colour's green channel (its one-hot) is 0.
+        Reader last{out, size_t(count - 1) * 7};
+        CHECK(last.v(4).y == 0.0f);
+    }
     CHECK(kernels.context().validationMessageCount() == 0);
 }
 
