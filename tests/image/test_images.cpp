@@ -65,7 +65,7 @@ TEST_CASE("every test scene matches its reference image on both backends", "[ima
     Case c = GENERATE(Case{"closeup", 0.0f}, Case{"shadows", 0.0f}, Case{"tumble", 0.0f}, Case{"sdf_sphere", 0.0f},
                       Case{"bridge_quadratic", 0.0f}, Case{"bridge_lse", 0.0f}, Case{"sdf_default", 0.0f},
                       Case{"hybrid_bridge", 0.0f}, Case{"isolated", 0.0f}, Case{"isolated_closeup", 0.0f},
-                      Case{"bridge_shadow", 0.0f}, Case{"bridge_shadow_b", 0.0f});
+                      Case{"bridge_shadow", 0.0f}, Case{"bridge_shadow_b", 0.0f}, Case{"lse_arc", 0.0f});
     std::filesystem::path dir = sourceDir() / "tests/image";
     Scene scene = loadScene(dir / "scenes" / (std::string(c.scene) + ".json"));
     AovImage reference = readExr(dir / "references" / (std::string(c.scene) + ".exr"));
