@@ -118,7 +118,9 @@ public:
         for (uint32_t i = 0; i < contributors_.size(); ++i)
             bounds.emplace_back(boxDistance(p, contributors_[i].lo, contributors_[i].hi), i);
         std::sort(bounds.begin(), bounds.end());
-        const double reach = 2.0 * (double(fc_.blendRadius) + blendDrop_); // generous: LSE never reaches 0
+        // Generous for both operators: LSE weights are exactly 0 from gpu::lseReach (1.25 radius)
+        // above the nearest distance, so the terms kept past that add nothing.
+        const double reach = 2.0 * (double(fc_.blendRadius) + blendDrop_);
         if (bounds[0].first > reach) {
             s.distance = bounds[0].first - blendDrop_;
             return s;

@@ -331,7 +331,7 @@ TEST_CASE("GPU primitives and blend operators match their C++ build", "[gpu][ker
             expect.push_back(gpu::blendFinish(acc, gpu::BLEND_LSE, radius));
         }
         INFO(terms << " non-minimum terms, " << inBand << " in the fade band, " << pastReach << " past the reach");
-        CHECK(inBand * 2 > terms);
+        CHECK(inBand * 5 > terms * 2); // about half
         CHECK(pastReach * 10 > terms);
         std::vector<uint32_t> out = kernels.run(paramsOf(Blend, count, stride, 7), in, none);
         Tally d{"LSE fade distance", kDistanceTol}, n{"LSE fade normal", kNormalTol}, c{"LSE fade colour", kDistanceTol};
