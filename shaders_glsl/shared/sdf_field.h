@@ -144,14 +144,17 @@ SHARED_INLINE float contributorLowerBound(IN(GpuInstance) inst, IN(vec3) pObject
 // number of terms, not to the constant: with a constant trip count the shader compiler unrolls
 // the whole field evaluation MAX_BLEND_CONTRIBUTORS times (on llvmpipe that took a test kernel
 // from 7 s to 67 s to compile).
-// Quadratic: one pass, normals folded as they come. LSE: a first pass of distances (as
-// evalBlendedDistance), then a second one that samples the normal of each term whose weight is
-// not 0 (past the reach a contributor costs no normal).
+// Two passes: the distances (as evalBlendedDistance), then the normals, sampled (one call site,
+// which keeps the shader small) only where they count: quadratic: every term, its fold replayed
+// in order with the factors of the first pass (the same arithmetic as folding as they come);
+// LSE: each term whose weight is not 0 (past the reach a contributor costs no normal).
 SHARED_INLINE FieldSample evalBlendedField(IN(vec3) pWorld, IN(ContributorList) list, uint op, float radius,
                                            bool fine) {
     BlendAccumulator acc = blendInit();
     bool lse = op == BLEND_LSE;
-    uint slots[MAX_BLEND_CONTRIBUTORS]; // LSE: the list index of each term
+    uint slots[MAX_BLEND_CONTRIBUTORS]; // the list index of each term
+    vec2 folds[MAX_BLEND_CONTRIBUTORS]; // quadratic: each term's fold factors (distanceBlendAdd)
+    uint nearestTerm = 0u;
     for (uint k = 0u; k < list.count; ++k) {
         GpuInstance inst = fetchInstance(list.ids[k]);
         GpuSdfObject obj = fetchSdfObject(inst.objectIndex);
@@ -160,25 +163,31 @@ SHARED_INLINE FieldSample evalBlendedField(IN(vec3) pWorld, IN(ContributorList) 
         // Far contributors change nothing (blendSkips): their grids are not read.
         if (blendSkips(contributorLowerBound(inst, p), acc.dist.distance, acc.nearest, acc.dist.count, op, radius)) continue;
         float d = contributorDistance(inst, obj, p, fine);
-        if (lse) {
-            uint i = blendAddLseDistance(acc, d, radius);
-            if (i < MAX_BLEND_CONTRIBUTORS) slots[i] = k;
-            continue;
+        uint i = acc.dist.count;
+        if (i >= MAX_BLEND_CONTRIBUTORS) continue; // never: lists hold at most that many
+        if (i == 0u || d < acc.nearest) {
+            acc.nearest = d;
+            nearestTerm = i;
         }
-        vec3 n = sdfSafeNormalize(mat3(inst.worldFromObject) * objectFieldNormal(obj, p, fine), vec3(0.0f, 1.0f, 0.0f));
-        blendAdd(acc, d, n, inst.color, op, radius);
+        folds[i] = distanceBlendAdd(acc.dist, d, op, radius);
+        slots[i] = k;
     }
-    if (!lse) return blendFinishFolded(acc, op, radius);
     for (uint i = 0u; i < acc.dist.count; ++i) {
-        float w = distanceBlendWeight(acc.dist, i, radius);
+        float w = lse ? distanceBlendWeight(acc.dist, i, radius) : 1.0f;
         if (!(w > 0.0f)) continue;
         GpuInstance inst = fetchInstance(list.ids[slots[i]]);
         GpuSdfObject obj = fetchSdfObject(inst.objectIndex);
         vec3 p = instanceObjectPoint(inst, pWorld);
         vec3 n = sdfSafeNormalize(mat3(inst.worldFromObject) * objectFieldNormal(obj, p, fine), vec3(0.0f, 1.0f, 0.0f));
-        blendMixLse(acc, i, w, distanceBlendSlope(acc.dist, i, radius), n, inst.color);
+        if (lse) {
+            blendMixLse(acc, i, w, distanceBlendSlope(acc.dist, i, radius), n, inst.color);
+        } else {
+            if (i == nearestTerm) acc.nearestNormal = n;
+            acc.normal = acc.normal * folds[i].x + n * folds[i].y;
+            acc.color = acc.color * folds[i].x + inst.color * folds[i].y;
+        }
     }
-    return blendFinishLse(acc, radius);
+    return lse ? blendFinishLse(acc, radius) : blendFinishFolded(acc, op, radius);
 }
 
 // Distance of evalBlendedField, with the same arithmetic, without normals and colours.
