@@ -119,7 +119,8 @@ for status in "pass view: source" "pipeline( hybrid-b: not implemented yet|: hyb
 done
 
 # --- a pipeline over the device budget falls back to triangles instead of ending the demo ---
-expect 0 "over budget; back to triangle" env MELDRT_DEVICE_MEMORY_LIMIT_MB=24 "$meldrt" demo "$scene" --pipeline hybrid-b \
+# 10 MiB: the triangle pipeline fits (8.5 MiB at this size), Hybrid-B's slots do not (11 MiB).
+expect 0 "over budget; back to triangle" env MELDRT_DEVICE_MEMORY_LIMIT_MB=10 "$meldrt" demo "$scene" --pipeline hybrid-b \
   --frames 5 --size $size --screenshot "$tmp/budget.png"
 grep -qE "brick slots|more than the device-memory budget" <<<"$last_output" || fail "budget fallback: no budget message"
 [ -s "$tmp/budget.png" ] || fail "budget fallback: no screenshot"
