@@ -23,8 +23,9 @@ struct BrickSetData {
 };
 
 // The padding (object units) a hybrid object's field volume must cover outward of its surface:
-// the blend radius over the smallest instance scale. Hybrid-A's box (proceduralObjectBox) and
-// Hybrid-B's candidate bricks both use it.
+// the scene's blend padding (blendPadding in shared/sdf_blend.h: the radius for the quadratic
+// form, 2.125 radii for LSE) over the smallest instance scale. Hybrid-A's box
+// (proceduralObjectBox) and Hybrid-B's candidate bricks both use it.
 float brickPadding(const Scene& scene, uint32_t objectIndex);
 
 // Builds the lattice of every hybrid object and keeps its candidate bricks: those whose own
