@@ -148,8 +148,72 @@ SHARED_INLINE float contributorLowerBound(IN(GpuInstance) inst, IN(vec3) pObject
 // which keeps the shader small) only where they count: quadratic: every term, its fold replayed
 // in order with the factors of the first pass (the same arithmetic as folding as they come);
 // LSE: each term whose weight is not 0 (past the reach a contributor costs no normal).
+// The quadratic (and hard-minimum) blend in one pass, in scalars: the same arithmetic as
+// distanceBlendAdd's fold and blendFinishFolded, without the accumulator's per-term arrays
+// (LSE's two passes), which cost llvmpipe local memory in every evaluation (measured: Hybrid-A
+// at 64 bench instances took 2x as long with them).
+SHARED_INLINE FieldSample evalFoldedField(IN(vec3) pWorld, IN(ContributorList) list, uint op, float radius, bool fine) {
+    float dist = SDF_FAR_DISTANCE;
+    float weightSum = 0.0f;
+    uint count = 0u;
+    float nearest = SDF_FAR_DISTANCE;
+    vec3 normal = vec3(0.0f);
+    vec3 color = vec3(0.0f);
+    vec3 nearestNormal = vec3(0.0f, 1.0f, 0.0f);
+    for (uint k = 0u; k < list.count; ++k) {
+        GpuInstance inst = fetchInstance(list.ids[k]);
+        GpuSdfObject obj = fetchSdfObject(inst.objectIndex);
+        if (obj.kind == SDF_KIND_NONE) continue;
+        vec3 p = instanceObjectPoint(inst, pWorld);
+        if (blendSkips(contributorLowerBound(inst, p), dist, nearest, count, op, radius)) continue;
+        float d = contributorDistance(inst, obj, p, fine);
+        vec3 n = sdfSafeNormalize(mat3(inst.worldFromObject) * objectFieldNormal(obj, p, fine), vec3(0.0f, 1.0f, 0.0f));
+        if (count == 0u || d < nearest) {
+            nearest = d;
+            nearestNormal = n;
+        }
+        vec2 f = vec2(0.0f, 1.0f);
+        if (count == 0u) {
+            dist = d;
+        } else {
+            float wa = smoothMinQuadraticWeight(dist, d, radius);
+            f = vec2(wa, 1.0f - wa);
+            dist = smoothMinQuadratic(dist, d, radius);
+        }
+        weightSum = weightSum * f.x + f.y;
+        count += 1u;
+        normal = normal * f.x + n * f.y;
+        color = color * f.x + inst.color * f.y;
+    }
+    FieldSample s;
+    s.distance = dist;
+    s.normal = sdfSafeNormalize(normal, nearestNormal);
+    s.color = count == 0u ? vec3(0.0f) : color / weightSum;
+    s.nearest = nearest;
+    return s;
+}
+
+SHARED_INLINE float evalFoldedDistance(IN(vec3) pWorld, IN(ContributorList) list, uint op, float radius, bool fine) {
+    float dist = SDF_FAR_DISTANCE;
+    uint count = 0u;
+    float nearest = SDF_FAR_DISTANCE;
+    for (uint k = 0u; k < list.count; ++k) {
+        GpuInstance inst = fetchInstance(list.ids[k]);
+        GpuSdfObject obj = fetchSdfObject(inst.objectIndex);
+        if (obj.kind == SDF_KIND_NONE) continue;
+        vec3 p = instanceObjectPoint(inst, pWorld);
+        if (blendSkips(contributorLowerBound(inst, p), dist, nearest, count, op, radius)) continue;
+        float d = contributorDistance(inst, obj, p, fine);
+        nearest = count == 0u ? d : min(nearest, d);
+        dist = count == 0u ? d : smoothMinQuadratic(dist, d, radius);
+        count += 1u;
+    }
+    return dist;
+}
+
 SHARED_INLINE FieldSample evalBlendedField(IN(vec3) pWorld, IN(ContributorList) list, uint op, float radius,
                                            bool fine) {
+    if (op != BLEND_LSE) return evalFoldedField(pWorld, list, op, radius, fine);
     BlendAccumulator acc = blendInit();
     bool lse = op == BLEND_LSE;
     uint slots[MAX_BLEND_CONTRIBUTORS]; // the list index of each term
@@ -192,6 +256,7 @@ SHARED_INLINE FieldSample evalBlendedField(IN(vec3) pWorld, IN(ContributorList) 
 
 // Distance of evalBlendedField, with the same arithmetic, without normals and colours.
 SHARED_INLINE float evalBlendedDistance(IN(vec3) pWorld, IN(ContributorList) list, uint op, float radius, bool fine) {
+    if (op != BLEND_LSE) return evalFoldedDistance(pWorld, list, op, radius, fine);
     DistanceBlend acc = distanceBlendInit();
     float nearest = SDF_FAR_DISTANCE; // as BlendAccumulator::nearest, for the same skips
     for (uint k = 0u; k < list.count; ++k) {
