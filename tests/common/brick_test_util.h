@@ -7,8 +7,10 @@
 #include "frame/brick_schedule.h"
 #include "frame/sdf_scene.h"
 #include "sdf/cpu_sdf_data.h"
+#include "shared/brick_layout.h"
 
 #include <memory>
+#include <vector>
 
 namespace meldrt::test {
 
@@ -27,6 +29,14 @@ inline BrickPlan runCpuBrickFrame(const Scene& scene, const SdfSceneData& fields
     runBrickWorkCpu(frame.constants, plan, data);
     if (frameOut) *frameOut = std::move(frame);
     return plan;
+}
+
+// The 16-bit ring distances (in steps) that slot `slot` of a slot-word array stores.
+inline std::vector<int> slotRing(const std::vector<uint32_t>& words, uint32_t slot) {
+    std::vector<int> ring(gpu::BRICK_RING_POINTS);
+    for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i)
+        ring[i] = gpu::brickWordHalf(words[size_t(slot) * gpu::BRICK_SLOT_WORDS + i / 2], i & 1u);
+    return ring;
 }
 
 } // namespace meldrt::test

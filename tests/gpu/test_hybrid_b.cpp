@@ -44,13 +44,6 @@ FrameDesc frameAt(const Scene& scene, float t, BrickUpdate mode, HybridScheme sc
     return desc;
 }
 
-// The 16-bit ring distances (in steps) of `slot`.
-std::vector<int> slotRing(const std::vector<uint32_t>& words, uint32_t slot) {
-    std::vector<int> ring(gpu::BRICK_RING_POINTS);
-    for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i)
-        ring[i] = gpu::brickWordHalf(words[size_t(slot) * gpu::BRICK_SLOT_WORDS + i / 2], i & 1u);
-    return ring;
-}
 
 } // namespace
 

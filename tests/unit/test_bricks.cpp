@@ -32,13 +32,6 @@ struct BrickValues {
     uint32_t active;
 };
 
-std::vector<int> slotRing(const std::vector<uint32_t>& words, uint32_t slot) {
-    std::vector<int> ring(gpu::BRICK_RING_POINTS);
-    for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i)
-        ring[i] = gpu::brickWordHalf(words[size_t(slot) * gpu::BRICK_SLOT_WORDS + i / 2], i & 1u);
-    return ring;
-}
-
 int ringAtTexel(const std::vector<int>& ring, uint32_t t) {
     uint32_t x = t % 10, y = (t / 10) % 10, z = t / 100;
     return ring[gpu::brickRingIndex(glm::ivec3(x + 1, y + 1, z + 1))];
@@ -73,7 +66,7 @@ FrameRun runFrames(const Scene& scene, const SdfSceneData& fields, const BrickSe
             for (uint32_t b = 0; b < bo.brickCount; ++b) {
                 uint32_t slot = plan.slotTable[inst.brickSlotOffset + b];
                 BrickValues v;
-                v.ring = slotRing(data.words, slot);
+                v.ring = test::slotRing(data.words, slot);
                 v.active = data.active[slot];
                 run.values[{frame.entryInstance[e], b}] = v;
             }
