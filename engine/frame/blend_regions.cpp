@@ -1,6 +1,7 @@
 #include "frame/blend_regions.h"
 
 #include "core/error.h"
+#include "core/parallel.h"
 #include "shared/blend_regions.h"
 #include "shared/sdf_field.h"
 #include "shared/shading.h"
@@ -484,25 +485,12 @@ std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame,
     if (cache_.size() < frame.entries.size()) cache_.resize(frame.entries.size());
     // Entries are independent: split them over the hardware threads, each writing its own
     // entries' results (the cache was sized above, so no thread resizes it).
-    unsigned workers = std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
     std::vector<std::vector<gpu::GpuBlendRegion>> perEntry(frame.entries.size());
-    std::vector<BlendRegionStats> perWorker(workers);
-    std::vector<std::exception_ptr> errors(workers);
-    auto work = [&](unsigned w) {
-        try {
-            for (uint32_t e = w; e < frame.entries.size(); e += workers)
-                if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL)
-                    findEntry(frame, e, lists[e], band, depth, perWorker[w], perEntry[e]);
-        } catch (...) {
-            errors[w] = std::current_exception();
-        }
-    };
-    std::vector<std::thread> threads;
-    for (unsigned w = 1; w < workers; ++w) threads.emplace_back(work, w);
-    work(0);
-    for (auto& t : threads) t.join();
-    for (auto& err : errors)
-        if (err) std::rethrow_exception(err);
+    std::vector<BlendRegionStats> perWorker(parallelWorkers());
+    parallelFor(0, uint32_t(frame.entries.size()), [&](unsigned w, uint32_t e) {
+        if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL)
+            findEntry(frame, e, lists[e], band, depth, perWorker[w], perEntry[e]);
+    });
     BlendRegionStats s;
     std::vector<gpu::GpuBlendRegion> regions;
     for (const BlendRegionStats& w : perWorker) {

@@ -1,6 +1,7 @@
 #include "frame/brick_schedule.h"
 
 #include "core/error.h"
+#include "core/parallel.h"
 #include "frame/blend_regions.h"
 #include "frame/resource_budget.h"
 #include "sdf/cpu_sdf_data.h"
@@ -114,26 +115,13 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             }
         }
         regions->reserve(frame.entries.size()); // no thread resizes the finder's cache
-        unsigned workers = std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
-        std::vector<BlendRegionStats> stats(workers);
-        std::vector<std::exception_ptr> errors(workers);
-        auto work = [&](unsigned w) {
-            try {
-                for (uint32_t e = begin + w; e < end; e += workers)
-                    if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL)
-                        regions->findBricks(frame, e, lists[e - begin], frame.constants.compositionLower, boxes[e - begin],
-                                            BlendRegionFinder::kBrickLevels, stats[w], keeps[e - begin]);
-            } catch (...) {
-                errors[w] = std::current_exception();
-            }
-        };
+        std::vector<BlendRegionStats> stats(parallelWorkers());
         auto start = std::chrono::steady_clock::now();
-        std::vector<std::thread> threads;
-        for (unsigned w = 1; w < workers; ++w) threads.emplace_back(work, w);
-        work(0);
-        for (auto& t : threads) t.join();
-        for (auto& err : errors)
-            if (err) std::rethrow_exception(err);
+        parallelFor(begin, end, [&](unsigned w, uint32_t e) {
+            if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL)
+                regions->findBricks(frame, e, lists[e - begin], frame.constants.compositionLower, boxes[e - begin],
+                                    BlendRegionFinder::kBrickLevels, stats[w], keeps[e - begin]);
+        });
         for (const BlendRegionStats& w : stats) {
             plan.regionStats.entriesBlending += w.entriesBlending;
             plan.regionStats.cellsTested += w.cellsTested;
