@@ -280,7 +280,8 @@ private:
                     if (m.scheme == HybridScheme::Selective && m.pipeline == PipelineKind::HybridA && usesBlendRegions(qd)) {
                         // Where this frame did SDF work: pixels whose primary ray crosses a region.
                         res.hasRegionPixels = true;
-                        res.regionPixelShare = meldrt::regionPixelShare(images[mm], makeFrameConstants(scene, qd), r.lastRegions());
+                        res.regionPixelShare = meldrt::regionPixelShare(images[mm], makeFrameConstants(scene, qd), r.lastRegions(),
+                                                                          r.lastRegionCells());
                     }
                     std::fprintf(stderr, "frame %.2f ms (min %.2f, max %.2f), wall %.2f ms  [%.1f s: setup %.1f, warm-up %.1f]\n",
                                  res.frameMs.avg, res.frameMs.min, res.frameMs.max, res.wallMs.avg, secondsSince(start),

@@ -122,12 +122,14 @@ CpuTraceScene CpuTraceScene::fromBuffers(GeometryBuffers geometry, std::vector<g
 }
 
 CpuTraceScene CpuTraceScene::fromBuffers(GeometryBuffers geometry, std::vector<gpu::GpuInstance> instances,
-                                         InstanceBvh instanceBvh, std::vector<gpu::GpuBlendRegion> regions) {
+                                         InstanceBvh instanceBvh, std::vector<gpu::GpuBlendRegion> regions,
+                                         std::vector<uint32_t> regionCells) {
     CpuTraceScene scene;
     scene.geometry_ = std::move(geometry);
     scene.instances_ = std::move(instances);
     scene.instanceBvh_ = std::move(instanceBvh);
     scene.regions_ = std::move(regions);
+    scene.regionCells_ = std::move(regionCells);
     return scene;
 }
 
@@ -175,6 +177,12 @@ GpuBlendRegion fetchBlendRegion(uint i) {
     const auto& regions = tlScene->regions();
     assert(i < regions.size());
     return regions[i];
+}
+
+uint fetchBlendCellWord(uint i) {
+    const auto& cells = tlScene->regionCells();
+    assert(i < cells.size());
+    return cells[i];
 }
 
 GpuMesh fetchMesh(uint i) {

@@ -46,9 +46,11 @@ public:
     // mesh lists stay unambiguous).
     static CpuTraceScene fromBuffers(GeometryBuffers geometry, std::vector<gpu::GpuInstance> instances);
     // With a given instance BVH (entries whose boxes are not their mesh bounds, e.g. SDF volumes).
-    // regions: the blend regions that instance-BVH slots with ENTRY_REGION_BIT name.
+    // regions: the blend regions that instance-BVH slots with ENTRY_REGION_BIT name, and
+    // regionCells their cell bits (FrameData::regionCells).
     static CpuTraceScene fromBuffers(GeometryBuffers geometry, std::vector<gpu::GpuInstance> instances,
-                                     InstanceBvh instanceBvh, std::vector<gpu::GpuBlendRegion> regions = {});
+                                     InstanceBvh instanceBvh, std::vector<gpu::GpuBlendRegion> regions = {},
+                                     std::vector<uint32_t> regionCells = {});
 
     bool traceClosest(const gpu::Ray& ray, float tMin, float tMax, uint32_t cullMask, gpu::TriangleHit& hit) const;
     bool traceAny(const gpu::Ray& ray, float tMin, float tMax, uint32_t cullMask) const;
@@ -57,6 +59,7 @@ public:
     const std::vector<gpu::GpuInstance>& instances() const { return instances_; }
     const InstanceBvh& instanceBvh() const { return instanceBvh_; }
     const std::vector<gpu::GpuBlendRegion>& regions() const { return regions_; }
+    const std::vector<uint32_t>& regionCells() const { return regionCells_; }
 
     // Makes this scene the one the shared fetch functions read for the scope's lifetime, so
     // shared shading code (which fetches instances, triangles and normals) can run on the CPU.
@@ -84,6 +87,7 @@ private:
     std::vector<gpu::GpuInstance> instances_;
     InstanceBvh instanceBvh_;
     std::vector<gpu::GpuBlendRegion> regions_;
+    std::vector<uint32_t> regionCells_;
 };
 
 } // namespace meldrt

@@ -299,7 +299,8 @@ private:
             }
             if (pass_ == PassView::Source) applySourceMask(image);
             if (pass_ == PassView::Regions)
-                tintBlendRegions(image, makeFrameConstants(scene_, desc), session_.renderer->lastRegions());
+                tintBlendRegions(image, makeFrameConstants(scene_, desc), session_.renderer->lastRegions(),
+                                 session_.renderer->lastRegionCells());
             std::vector<uint8_t> rgba = toRgba8(image, extent);
 
             bool last_frame = opt_.frames && presented_ + 1 == opt_.frames;

@@ -1,5 +1,7 @@
 #include "frame/blend_regions.h"
 
+#include "accel/cpu_scene_bvh.h"
+
 #include "core/error.h"
 #include "core/parallel.h"
 #include "shared/blend_regions.h"
@@ -283,6 +285,7 @@ bool overlaps(const Aabb& a, const Aabb& b) {
 struct MaskedBox {
     Aabb box;
     uint32_t mask;
+    glm::uvec3 cellLo, cellHi; // its finest cells, inclusive
 };
 
 // Overlapping boxes of one entry would trace the same space twice: merge them, with the union
@@ -297,6 +300,8 @@ void mergeOverlapping(std::vector<MaskedBox>& boxes) {
                 if (overlaps(boxes[i].box, boxes[j].box)) {
                     boxes[i].box.expand(boxes[j].box);
                     boxes[i].mask |= boxes[j].mask;
+                    boxes[i].cellLo = glm::min(boxes[i].cellLo, boxes[j].cellLo);
+                    boxes[i].cellHi = glm::max(boxes[i].cellHi, boxes[j].cellHi);
                     boxes.erase(boxes.begin() + long(j));
                     merged = true;
                     break;
@@ -308,9 +313,14 @@ void mergeOverlapping(std::vector<MaskedBox>& boxes) {
 
 namespace {
 
-// 0: the pixel's primary ray crosses no region before its hit; 1: it does; 2: its hit lies in one.
+// 0: the pixel's primary ray crosses no kept cell of a region before its hit (no SDF work);
+// 1: it does; 2: its hit lies in one.
 template <class F> void forEachRegionPixel(const AovImage& image, const gpu::FrameConstants& fc,
-                                           const std::vector<gpu::GpuBlendRegion>& regions, F&& f) {
+                                           const std::vector<gpu::GpuBlendRegion>& regions,
+                                           const std::vector<uint32_t>& cells, F&& f) {
+    // The cell walk reads the cell masks through the trace scene's fetch functions.
+    CpuTraceScene scene = CpuTraceScene::fromBuffers(GeometryBuffers{}, {}, InstanceBvh{}, regions, cells);
+    CpuTraceScene::Bind bind(scene);
     for (uint32_t y = 0; y < image.height; ++y)
         for (uint32_t x = 0; x < image.width; ++x) {
             const gpu::PixelAov& px = image.at(x, y);
@@ -320,7 +330,10 @@ template <class F> void forEachRegionPixel(const AovImage& image, const gpu::Fra
             for (const gpu::GpuBlendRegion& r : regions) {
                 float t0, t1;
                 if (!gpu::clipToBlendRegion(r, ray, 0.0f, tHit, t0, t1)) continue;
-                kind = std::max(kind, std::isfinite(px.depth) && t1 >= tHit * (1.0f - 1e-5f) ? 2 : 1);
+                gpu::BlendRegionCellWalk walk = gpu::blendRegionCellWalk(r, true, ray, t0, t1);
+                float a, b;
+                while (kind < 2 && gpu::blendRegionCellRun(walk, a, b))
+                    kind = std::max(kind, std::isfinite(px.depth) && b >= tHit * (1.0f - 1e-5f) ? 2 : 1);
             }
             f(x, y, kind);
         }
@@ -328,18 +341,20 @@ template <class F> void forEachRegionPixel(const AovImage& image, const gpu::Fra
 
 } // namespace
 
-void tintBlendRegions(AovImage& image, const gpu::FrameConstants& fc, const std::vector<gpu::GpuBlendRegion>& regions) {
+void tintBlendRegions(AovImage& image, const gpu::FrameConstants& fc, const std::vector<gpu::GpuBlendRegion>& regions,
+                      const std::vector<uint32_t>& cells) {
     const glm::vec3 orange(1.0f, 0.45f, 0.05f);
-    forEachRegionPixel(image, fc, regions, [&](uint32_t x, uint32_t y, int kind) {
+    forEachRegionPixel(image, fc, regions, cells, [&](uint32_t x, uint32_t y, int kind) {
         if (kind == 0) return;
         gpu::PixelAov& px = image.at(x, y);
         px.color = glm::vec4(glm::mix(glm::vec3(px.color), orange, kind == 2 ? 0.6f : 0.3f), px.color.w);
     });
 }
 
-double regionPixelShare(const AovImage& image, const gpu::FrameConstants& fc, const std::vector<gpu::GpuBlendRegion>& regions) {
+double regionPixelShare(const AovImage& image, const gpu::FrameConstants& fc, const std::vector<gpu::GpuBlendRegion>& regions,
+                        const std::vector<uint32_t>& cells) {
     uint64_t crossing = 0;
-    forEachRegionPixel(image, fc, regions, [&](uint32_t, uint32_t, int kind) { crossing += kind != 0 ? 1 : 0; });
+    forEachRegionPixel(image, fc, regions, cells, [&](uint32_t, uint32_t, int kind) { crossing += kind != 0 ? 1 : 0; });
     return image.pixels.empty() ? 0.0 : double(crossing) / double(image.pixels.size());
 }
 
@@ -367,7 +382,8 @@ BlendRegionFinder::EntryInputs BlendRegionFinder::inputsOf(const FrameData& fram
 }
 
 void BlendRegionFinder::findEntry(const FrameData& frame, uint32_t e, const gpu::ContributorList& list, float band,
-                                  uint32_t depth, BlendRegionStats& s, std::vector<gpu::GpuBlendRegion>& regions) const {
+                                  uint32_t depth, BlendRegionStats& s, std::vector<gpu::GpuBlendRegion>& regions,
+                                  std::vector<uint32_t>& cells) const {
     if (depth > kMaxDepth) throw Error("blend regions: octree depth " + std::to_string(depth) + " is above " +
                                        std::to_string(kMaxDepth));
     if (frame.entryBounds.size() != frame.entries.size()) throw Error("blend regions: entry bounds do not match entries");
@@ -383,17 +399,23 @@ void BlendRegionFinder::findEntry(const FrameData& frame, uint32_t e, const gpu:
         search(frame, e, list, band, depth, s, result);
         result.valid = true;
     }
-    regions.insert(regions.end(), result.regions.begin(), result.regions.end());
+    uint32_t base = uint32_t(cells.size());
+    for (gpu::GpuBlendRegion r : result.regions) {
+        r.cellMasks += base;
+        regions.push_back(r);
+    }
+    cells.insert(cells.end(), result.cells.begin(), result.cells.end());
     s.regions += uint32_t(result.regions.size());
     s.cpuMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
 }
 
 void BlendRegionFinder::findBricks(const FrameData& frame, uint32_t e, const gpu::ContributorList& list, float band,
                                    const std::vector<Aabb>& brickBoxes, uint32_t levels, BlendRegionStats& s,
-                                   std::vector<uint8_t>& keep) const {
+                                   std::vector<uint8_t>& keep, std::vector<uint8_t>& masks) const {
     if (keep.size() != brickBoxes.size()) throw Error("blend regions: brick candidates do not match the bricks");
     if (levels > kMaxDepth) throw Error("blend regions: brick levels " + std::to_string(levels) + " above " +
                                         std::to_string(kMaxDepth));
+    masks.assign(brickBoxes.size(), uint8_t(0xFF));
     if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL || list.count < 2) {
         std::fill(keep.begin(), keep.end(), uint8_t(0));
         return;
@@ -417,15 +439,24 @@ void BlendRegionFinder::findBricks(const FrameData& frame, uint32_t e, const gpu
         search.band = band;
         const gpu::GpuInstance& inst = frame.entries[e];
         result.bricksOut = keep;
+        result.bricksMasks.assign(brickBoxes.size(), uint8_t(0xFF));
         for (size_t b = 0; b < brickBoxes.size(); ++b) {
             if (!result.bricksOut[b]) continue;
             result.bricksOut[b] = search.boxMayBlend(inst.worldFromObject, inst.scale, brickBoxes[b].lo, brickBoxes[b].hi, levels) ? 1 : 0;
             s.cellsKept += result.bricksOut[b];
+            if (!result.bricksOut[b]) continue;
+            // The update samples the brick's texels and a ring one voxel (1/9 of the brick) out.
+            glm::vec3 ring = (brickBoxes[b].hi - brickBoxes[b].lo) / float(gpu::BRICK_VOXELS);
+            glm::vec3 lo = brickBoxes[b].lo - ring, size = brickBoxes[b].hi - brickBoxes[b].lo + 2.0f * ring;
+            glm::vec3 c = glm::vec3(inst.worldFromObject * glm::vec4(lo + 0.5f * size, 1.0f));
+            uint32_t mask = search.mayBlend(c, 0.5f * glm::length(size) * inst.scale);
+            if (mask != 0) result.bricksMasks[b] = uint8_t(mask);
         }
         s.cellsTested += search.tested;
         result.bricksValid = true;
     }
     keep = result.bricksOut;
+    masks = result.bricksMasks;
     s.cpuMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
 }
 
@@ -456,7 +487,7 @@ void BlendRegionFinder::search(const FrameData& frame, uint32_t e, const gpu::Co
         // Rounding of lo + size * i must not shave a kept cell: the root box bounds it anyway.
         b.lo = glm::max(root.lo, b.lo - 1e-6f * glm::max(glm::vec3(1.0f), glm::abs(b.lo)));
         b.hi = glm::min(root.hi, b.hi + 1e-6f * glm::max(glm::vec3(1.0f), glm::abs(b.hi)));
-        boxes.push_back({b, lo.mask});
+        boxes.push_back({b, lo.mask, glm::uvec3(lo.x, lo.y, lo.z), glm::uvec3(hi.x, hi.y, hi.z)});
     }
     mergeOverlapping(boxes);
     for (const MaskedBox& b : boxes) {
@@ -467,11 +498,30 @@ void BlendRegionFinder::search(const FrameData& frame, uint32_t e, const gpu::Co
         for (uint32_t k = 0; k < list.count; ++k)
             if (b.mask & (1u << k)) r.ids[r.count++] = list.ids[k];
         for (uint32_t k = r.count; k < gpu::MAX_BLEND_CONTRIBUTORS; ++k) r.ids[k] = e;
+        // The box's kept cells, a byte each: which of the region's contributors matter there.
+        // The trace skips cells without one and evaluates only those (hybrid.h).
+        glm::uvec3 dims = b.cellHi - b.cellLo + 1u;
+        r.cellOrigin = root.lo + search.leafSize * glm::vec3(b.cellLo);
+        r.cellSize = search.leafSize;
+        r.cellDims = dims.x | dims.y << 10 | dims.z << 20;
+        r.cellMasks = uint32_t(out.cells.size());
+        out.cells.resize(out.cells.size() + (size_t(dims.x) * dims.y * dims.z + 3) / 4, 0u);
+        for (const CellKey& c : search.kept) {
+            glm::uvec3 p(c.x, c.y, c.z);
+            if (glm::any(glm::lessThan(p, b.cellLo)) || glm::any(glm::greaterThan(p, b.cellHi))) continue;
+            uint32_t mask = 0;
+            for (uint32_t k = 0; k < list.count; ++k) // list position k is region position popcount(below k)
+                if (c.mask & (1u << k)) mask |= 1u << __builtin_popcount(b.mask & ((1u << k) - 1u));
+            glm::uvec3 q = p - b.cellLo;
+            size_t i = (size_t(q.z) * dims.y + q.y) * dims.x + q.x;
+            out.cells[r.cellMasks + i / 4] |= mask << (8 * (i % 4));
+        }
         out.regions.push_back(r);
     }
 }
 
-std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame, float band, uint32_t depth,
+std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame, float band,
+                                                         std::vector<uint32_t>& cells, uint32_t depth,
                                                          BlendRegionStats* stats) const {
     auto start = std::chrono::steady_clock::now();
     // Contributor lists exactly as the shaders gather them.
@@ -486,10 +536,11 @@ std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame,
     // Entries are independent: split them over the hardware threads, each writing its own
     // entries' results (the cache was sized above, so no thread resizes it).
     std::vector<std::vector<gpu::GpuBlendRegion>> perEntry(frame.entries.size());
+    std::vector<std::vector<uint32_t>> perEntryCells(frame.entries.size());
     std::vector<BlendRegionStats> perWorker(parallelWorkers());
     parallelFor(0, uint32_t(frame.entries.size()), [&](unsigned w, uint32_t e) {
         if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL)
-            findEntry(frame, e, lists[e], band, depth, perWorker[w], perEntry[e]);
+            findEntry(frame, e, lists[e], band, depth, perWorker[w], perEntry[e], perEntryCells[e]);
     });
     BlendRegionStats s;
     std::vector<gpu::GpuBlendRegion> regions;
@@ -498,7 +549,14 @@ std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame,
         s.cellsTested += w.cellsTested;
         s.cellsKept += w.cellsKept;
     }
-    for (auto& r : perEntry) regions.insert(regions.end(), r.begin(), r.end());
+    cells.clear();
+    for (size_t e = 0; e < perEntry.size(); ++e) {
+        for (gpu::GpuBlendRegion r : perEntry[e]) {
+            r.cellMasks += uint32_t(cells.size());
+            regions.push_back(r);
+        }
+        cells.insert(cells.end(), perEntryCells[e].begin(), perEntryCells[e].end());
+    }
     s.regions = uint32_t(regions.size());
     s.cpuMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     if (stats) *stats = s;

@@ -8,7 +8,8 @@
 // that the blended surface cannot lie within `band` of it: with the cell's centre c and world
 // half-diagonal h, a field f with Lipschitz constant L lies in [f(c) - L h, f(c) + L h] over the
 // cell. Cells kept at the finest level are merged into boxes (connected groups, then
-// overlapping boxes), clipped to the padded box.
+// overlapping boxes), clipped to the padded box; each box keeps the grid of its kept cells
+// (GpuBlendRegion's cell masks), so the trace confines SDF work to those cells.
 //
 // Lipschitz constants. Primitives are exact distances: 1. A grid's trilinear interpolant has, in
 // each voxel, partial derivatives bounded by the largest difference along that axis over the
@@ -50,12 +51,16 @@ private:
 };
 
 // A view of where SDF work happens (the demo's "regions" pass): every pixel whose primary ray
-// (FrameConstants fc) crosses a blend region before its hit is tinted orange, more where the
-// hit itself lies in a region; the rest is left as rendered.
-void tintBlendRegions(AovImage& image, const gpu::FrameConstants& fc, const std::vector<gpu::GpuBlendRegion>& regions);
+// (FrameConstants fc) crosses a kept cell of a blend region before its hit is tinted orange,
+// more where the hit itself lies in one; the rest is left as rendered. cells: the regions'
+// cell masks (FrameData::regionCells).
+void tintBlendRegions(AovImage& image, const gpu::FrameConstants& fc, const std::vector<gpu::GpuBlendRegion>& regions,
+                      const std::vector<uint32_t>& cells);
 
-// The fraction of the image's pixels whose primary ray crosses a blend region before its hit.
-double regionPixelShare(const AovImage& image, const gpu::FrameConstants& fc, const std::vector<gpu::GpuBlendRegion>& regions);
+// The fraction of the image's pixels whose primary ray crosses a kept cell of a blend region
+// before its hit.
+double regionPixelShare(const AovImage& image, const gpu::FrameConstants& fc, const std::vector<gpu::GpuBlendRegion>& regions,
+                        const std::vector<uint32_t>& cells);
 
 class BlendRegionFinder {
 public:
@@ -71,13 +76,16 @@ public:
     // tolerance). depth: octree levels below the padded box (4: cells of 1/16 of it; finer levels
     // cost 3-5x the CPU time per level and, measured on the bench grid, traced slower: more,
     // overlapping boxes).
-    std::vector<gpu::GpuBlendRegion> find(const FrameData& frame, float band, uint32_t depth = kDefaultDepth,
-                                          BlendRegionStats* stats = nullptr) const;
+    // cells: set to the regions' cell masks (GpuBlendRegion::cellMasks indexes it).
+    std::vector<gpu::GpuBlendRegion> find(const FrameData& frame, float band, std::vector<uint32_t>& cells,
+                                          uint32_t depth = kDefaultDepth, BlendRegionStats* stats = nullptr) const;
 
     // One entry's search, with its contributor list (gatherContributors(e)): appends its regions
-    // to `regions` and adds to the statistics.
+    // to `regions` and their cell masks to `cells` (cellMasks relocated to it), and adds to the
+    // statistics.
     void findEntry(const FrameData& frame, uint32_t entry, const gpu::ContributorList& list, float band, uint32_t depth,
-                   BlendRegionStats& stats, std::vector<gpu::GpuBlendRegion>& regions) const;
+                   BlendRegionStats& stats, std::vector<gpu::GpuBlendRegion>& regions,
+                   std::vector<uint32_t>& cells) const;
 
     // Hybrid-B: the same test on the entry's bricks instead of an octree over its padded box.
     // brickBoxes: the object-space boxes of its object's bricks; keep: on entry 1 for the bricks
@@ -87,9 +95,12 @@ public:
     // dropped when every sub-box fails). Per entry and frame, with the same cache as find():
     // static scenes test once. The scheduler calls it entry by entry, so that a scene over the
     // slot budget stops at the first instance past it.
+    // masks: set per brick to the contributors (bit k: list entry k) that can change the blend
+    // anywhere on the brick's texels and their one-voxel ring; the others are exact no-ops
+    // there, so the update may leave them out. All bits for a dropped brick.
     void findBricks(const FrameData& frame, uint32_t entry, const gpu::ContributorList& list, float band,
                     const std::vector<Aabb>& brickBoxes, uint32_t levels, BlendRegionStats& stats,
-                    std::vector<uint8_t>& keep) const;
+                    std::vector<uint8_t>& keep, std::vector<uint8_t>& masks) const;
 
     // Sizes the per-entry cache for a frame of `entries` entries, so that findEntry/findBricks
     // calls for distinct entries may run on several threads.
@@ -121,8 +132,9 @@ private:
     struct EntryResult {
         bool valid = false;
         EntryInputs inputs;
-        std::vector<gpu::GpuBlendRegion> regions;
-        std::vector<uint8_t> bricksIn, bricksOut; // findBricks: its candidates and its answer
+        std::vector<gpu::GpuBlendRegion> regions; // cellMasks relative to `cells`
+        std::vector<uint32_t> cells;
+        std::vector<uint8_t> bricksIn, bricksOut, bricksMasks; // findBricks: its candidates and its answer
         uint32_t brickLevels = 0;
         bool bricksValid = false;
     };

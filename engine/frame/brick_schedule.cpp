@@ -88,11 +88,12 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     // candidates, and the region test (findBricks) keeps those where the blend can move the
     // surface. Entries are tested in batches on all hardware threads; a batch at a time, so a
     // scene over the slot budget stops soon after the first instance past it.
-    std::vector<std::vector<uint8_t>> keeps;
+    std::vector<std::vector<uint8_t>> keeps, masks; // masks: per brick, the list entries that matter
     const std::vector<uint8_t> noKeep;
     uint32_t batchBegin = 0, batchEnd = 0;
     auto testBatch = [&](uint32_t begin, uint32_t end) {
         keeps.assign(end - begin, {});
+        masks.assign(end - begin, {});
         std::vector<gpu::ContributorList> lists(end - begin);
         std::vector<std::vector<Aabb>> boxes(end - begin);
         for (uint32_t e = begin; e < end; ++e) {
@@ -120,7 +121,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
         parallelFor(begin, end, [&](unsigned w, uint32_t e) {
             if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL)
                 regions->findBricks(frame, e, lists[e - begin], frame.constants.compositionLower, boxes[e - begin],
-                                    BlendRegionFinder::kBrickLevels, stats[w], keeps[e - begin]);
+                                    BlendRegionFinder::kBrickLevels, stats[w], keeps[e - begin], masks[e - begin]);
         });
         for (const BlendRegionStats& w : stats) {
             plan.regionStats.entriesBlending += w.entriesBlending;
@@ -145,6 +146,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             testBatch(batchBegin, batchEnd);
         }
         const std::vector<uint8_t>& keep = selective ? keeps[e - batchBegin] : noKeep;
+        const std::vector<uint8_t>& mask = selective ? masks[e - batchBegin] : noKeep;
         for (uint32_t b = 0; b < bo.brickCount; ++b) {
             const gpu::GpuBrick& brick = set_->bricks[bo.firstBrick + b];
             Aabb local;
@@ -157,8 +159,11 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             w.ids[0] = e;
             w.count = 1;
             std::vector<uint32_t> contributors{i};
+            // Selective: only the contributors the region test found can change the blend on the
+            // brick's texels; the others are exact no-ops there (findBricks).
+            uint32_t matter = selective ? mask[b] : 0xFFu;
             for (uint32_t k = 1; k < list.count; ++k)
-                if (boxesOverlap(world, frame.entryBounds[list.ids[k]])) {
+                if ((matter & (1u << k)) && boxesOverlap(world, frame.entryBounds[list.ids[k]])) {
                     w.ids[w.count++] = list.ids[k];
                     contributors.push_back(frame.entryInstance[list.ids[k]]);
                 }

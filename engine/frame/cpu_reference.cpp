@@ -91,7 +91,7 @@ AovImage renderReference(const Scene& scene, const FrameDesc& desc) {
         BrickScheduler scheduler(brickSet);
         plan = scheduler.plan(scene, frame, desc.brickUpdate, UINT64_MAX, "the slot limit", finder.get()); // writes the entries' slot offsets
     }
-    CpuTraceScene trace = CpuTraceScene::fromBuffers(std::move(geometry), frame.entries, frame.entryBvh, frame.regions);
+    CpuTraceScene trace = CpuTraceScene::fromBuffers(std::move(geometry), frame.entries, frame.entryBvh, frame.regions, frame.regionCells);
     CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
     if (bricks) {
         CpuTraceScene::Bind bindTrace(trace);

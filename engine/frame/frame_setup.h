@@ -79,6 +79,7 @@ struct FrameData {
     // entries and the regions (slots with ENTRY_REGION_BIT), and the TLAS one world-space BLAS
     // of the region boxes; procedural entries only carry fields and contributors.
     std::vector<gpu::GpuBlendRegion> regions;
+    std::vector<uint32_t> regionCells; // their cell masks (GpuBlendRegion::cellMasks)
     BlendRegionStats regionStats;
     double instanceBvhMs = 0.0;           // host time of the two builds, for the benchmark
     double proximityMs = 0.0;

@@ -47,6 +47,7 @@ struct Renderer::Impl {
     Buffer blendRegions;
     AccelerationStructure regionBlas;
     std::vector<gpu::GpuBlendRegion> lastRegions; // for views of them (the demo)
+    std::vector<uint32_t> lastRegionCells;
 
     // Hybrid-B: brick set (built on first use), its scheduler and per-frame buffers.
     std::unique_ptr<BrickSetData> brickSet;
@@ -58,6 +59,7 @@ struct Renderer::Impl {
     std::vector<AccelerationStructure> entryBrickBlases;
     std::vector<std::vector<uint32_t>> entryBrickSlotted; // the slotted bricks each BLAS holds
     Buffer blendBricks;
+    Buffer blendCells; // the regions' cell bits
     Buffer brickObjects, bricks, brickNodes, brickIndices, brickSlots, brickWords, brickActive, brickWork;
     uint32_t brickSlotCapacity = 0;
     uint64_t brickSlotLimit = UINT64_MAX; // most slots the budget holds (set with the brick set)
@@ -110,6 +112,7 @@ struct Renderer::Impl {
         brickWork = makeStorageBuffer(ctx, std::vector<gpu::GpuBrickWork>(1), MemoryCategory::Other);
         blendRegions = makeStorageBuffer(ctx, std::vector<gpu::GpuBlendRegion>(1), MemoryCategory::Other);
         blendBricks = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
+        blendCells = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
         createPipelines();
         createTimestamps();
     }
@@ -343,6 +346,8 @@ struct Renderer::Impl {
         refillStorageBuffer(ctx, proximityIndices, frame.proximity.indices, MemoryCategory::ProximityBvh);
         if (!frame.regions.empty()) {
             refillStorageBuffer(ctx, blendRegions, frame.regions, MemoryCategory::ProximityBvh);
+            if (!frame.regionCells.empty())
+                refillStorageBuffer(ctx, blendCells, frame.regionCells, MemoryCategory::ProximityBvh);
             if (rt) {
                 std::vector<Aabb> boxes;
                 for (const gpu::GpuBlendRegion& r : frame.regions) {
@@ -389,6 +394,7 @@ struct Renderer::Impl {
         buffers[gpu::BINDING_BRICK_INDICES] = &brickIndices;
         buffers[gpu::BINDING_BRICK_WORK] = &brickWork;
         buffers[gpu::BINDING_BLEND_REGIONS] = &blendRegions;
+        buffers[gpu::BINDING_BLEND_CELLS] = &blendCells;
         VkDescriptorBufferInfo infos[gpu::BINDING_COUNT];
         std::vector<VkWriteDescriptorSet> writes;
         for (uint32_t b = 0; b < gpu::BINDING_COUNT; ++b) {
@@ -541,6 +547,7 @@ void Renderer::renderFrameImpl(const FrameDesc& desc) {
     }
     m.stats.regions = frame.regionStats;
     m.lastRegions = frame.regions;
+    m.lastRegionCells = frame.regionCells;
     m.stats.instanceBvhCpuMs = frame.instanceBvhMs;
     m.stats.proximityCpuMs = frame.proximityMs;
     m.uploadFrame(frame);
@@ -574,6 +581,7 @@ AovImage Renderer::render(const FrameDesc& desc) {
 const FrameStats& Renderer::lastStats() const { return impl_->stats; }
 
 const std::vector<gpu::GpuBlendRegion>& Renderer::lastRegions() const { return impl_->lastRegions; }
+const std::vector<uint32_t>& Renderer::lastRegionCells() const { return impl_->lastRegionCells; }
 
 BrickSnapshot Renderer::brickSnapshot() const {
     const Impl& m = *impl_;

@@ -64,6 +64,7 @@ public:
     const FrameStats& lastStats() const;
     // The blend regions of the last frame (selective scheme; empty otherwise).
     const std::vector<gpu::GpuBlendRegion>& lastRegions() const;
+    const std::vector<uint32_t>& lastRegionCells() const; // their cell masks
     BrickSnapshot brickSnapshot() const;
     // Live GPU memory of this renderer's context by category (one renderer per context gives
     // that renderer's figures).

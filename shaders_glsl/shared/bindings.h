@@ -31,7 +31,8 @@ SHARED_CONST uint BINDING_BRICK_WORK = 22;      // GpuBrickWork per refreshed br
 SHARED_CONST uint BINDING_BLEND_REGIONS = 23;  // GpuBlendRegion per blend region (selective scheme)
 SHARED_CONST uint BINDING_BLEND_BRICKS = 24;  // selective Hybrid-B on rt: per entry the offset of its list, then the
                                                // lists: brick (within its object) of each primitive of its BLAS
-SHARED_CONST uint BINDING_COUNT = 25;
+SHARED_CONST uint BINDING_BLEND_CELLS = 25;   // uint: the blend regions' cell masks (GpuBlendRegion::cellMasks)
+SHARED_CONST uint BINDING_COUNT = 26;
 
 // Far end of every primary and shadow ray (finite: both backends treat it the same way).
 SHARED_CONST float RAY_TMAX = 1.0e30f;

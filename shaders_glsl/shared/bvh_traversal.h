@@ -6,6 +6,7 @@
 //   uint        fetchInstanceIndex(uint i); // slot i of the instance BVH's leaf array -> instance id
 //   GpuInstance fetchInstance(uint i);      // instance i
 //   GpuBlendRegion fetchBlendRegion(uint i); // blend region i (leaf slots with ENTRY_REGION_BIT)
+//   uint fetchBlendCellWord(uint i);         // word i of the regions' cell bits (GpuBlendRegion)
 //   GpuMesh     fetchMesh(uint i);          // mesh i
 //   BvhNode     fetchMeshNode(uint i);      // global index into the concatenated mesh-node buffer
 //   uvec3       fetchTriangle(uint i);      // global index into the reordered triangle buffer
@@ -57,6 +58,7 @@ BvhNode fetchInstanceNode(uint i);
 uint fetchInstanceIndex(uint i);
 GpuInstance fetchInstance(uint i);
 GpuBlendRegion fetchBlendRegion(uint i);
+uint fetchBlendCellWord(uint i);
 GpuMesh fetchMesh(uint i);
 BvhNode fetchMeshNode(uint i);
 uvec3 fetchTriangle(uint i);

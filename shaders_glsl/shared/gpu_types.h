@@ -161,6 +161,16 @@ struct GpuBlendRegion {
     uint count; // contributors in ids (>= 2): the entry's list (gatherContributors), in its order,
                 // without those that provably leave the blend unchanged anywhere in the box
     uint ids[MAX_BLEND_CONTRIBUTORS];
+    // The finder's cells inside the box: a grid of cellDims cells of cellSize from cellOrigin,
+    // one byte per cell (x fastest, four to a word) from word cellMasks of the cell-mask buffer:
+    // bit k set when ids[k] can change the blend in the cell (the others are exact no-ops
+    // there), 0 for a cell where the blend provably equals the union near its surface. SDF work
+    // happens only in cells with a mask. cellDims packs x | y << 10 | z << 20; 0: no cell grid,
+    // the whole box is traced with every contributor.
+    vec3 cellOrigin;
+    uint cellMasks;
+    vec3 cellSize;
+    uint cellDims;
 };
 
 // Per-frame constants (push constants on both backends).
@@ -216,7 +226,9 @@ static_assert(sizeof(meldrt::gpu::GpuBrick) == 32 && offsetof(meldrt::gpu::GpuBr
 static_assert(sizeof(meldrt::gpu::GpuBrickWork) == 48);
 static_assert(sizeof(meldrt::gpu::GpuBox) == 32 && offsetof(meldrt::gpu::GpuBox, hi) == 16);
 static_assert(offsetof(meldrt::gpu::FrameConstants, blendRadius) == 108);
-static_assert(sizeof(meldrt::gpu::GpuBlendRegion) == 64 && offsetof(meldrt::gpu::GpuBlendRegion, hi) == 16);
+static_assert(meldrt::gpu::MAX_BLEND_CONTRIBUTORS <= 8); // GpuBlendRegion's cell masks are bytes
+static_assert(sizeof(meldrt::gpu::GpuBlendRegion) == 96 && offsetof(meldrt::gpu::GpuBlendRegion, hi) == 16 &&
+              offsetof(meldrt::gpu::GpuBlendRegion, cellOrigin) == 64 && offsetof(meldrt::gpu::GpuBlendRegion, cellSize) == 80);
 #endif
 
 #endif

@@ -82,10 +82,16 @@ SHARED_INLINE void setHybridHit(IN(Composite) c, float tS, bool triValid, IN(Tri
 // shadow: the ray is a shadow ray (any hit), which sees the composed surface as composition.h's
 // shadowSdfCounts / shadowTriangleCounts decide, point by point; h then only holds t.
 // region: NO_BLEND_REGION (the thesis's scheme: the whole padded box), or one of the entry's
-// blend regions (the selective scheme): the field is traced only inside the region's box. The
-// triangle candidate still comes from the whole padded box, so a region composes exactly as the
-// thesis's scheme does wherever its SDF hit lies in the region; outside every region the
-// instance's triangles, seen directly, are what that composition would have returned.
+// blend regions (the selective scheme): the field is traced only in the region's kept cells
+// (GpuBlendRegion's cell grid), where the finder could not prove that the blend equals the
+// union near its surface. The triangle candidate still comes from the whole padded box, so a
+// region composes exactly as the thesis's scheme does wherever its SDF hit lies in a kept cell.
+// Everywhere else the thesis's composite is the triangle candidate: its first SDF crossing there
+// has influence 0 (blend = union), which closes the gate. So a region reports only composites
+// with an SDF hit; the instance's triangles, seen directly (MASK_HYBRID_TRIANGLES is in both ray
+// masks of the selective scheme), are the rest. For the same reason a primary ray that enters a
+// run of kept cells inside the blended solid stops there: it crossed the surface before, where
+// the composite is that triangle (or a nearer entry's surface, when it started inside).
 SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, uint region, IN(Ray) worldRay,
                                             float tMin, float tMax, bool shadow, OUT(float) tHit, OUT(HybridHit) h,
                                             OUT(ContributorList) list) {
@@ -102,24 +108,45 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, u
     if (!clipToSdfEntry(inst, fc.blendRadius, worldRay, tMin, RAY_TMAX, t0, t1)) return false;
     float s0 = t0;
     float s1 = t1;
+    bool inRegion = region != NO_BLEND_REGION;
     GpuBlendRegion r;
-    if (region != NO_BLEND_REGION) {
+    r.cellDims = 0u;
+    if (inRegion) {
         r = fetchBlendRegion(region);
         if (!clipToBlendRegion(r, worldRay, t0, t1, s0, s1)) return false;
     }
-    // A region's box can start inside the blended solid, whose surface there (outside the
-    // region) is the union's: that entry point is no surface, so the trace leaves the solid first.
-    bool fromOutside = shadow || s0 > t0;
-    TriangleHit tri;
-    bool triValid = backendHybridTriangle(worldRay, t0, t1, tri);
     // A region carries its own list, gathered once per frame (and pruned: see GpuBlendRegion).
-    list = region != NO_BLEND_REGION ? blendRegionContributors(r) : gatherContributors(entry);
+    list = inRegion ? blendRegionContributors(r) : gatherContributors(entry);
     // With itself as its only contributor the blend is the entry's own field, the influence is
     // exactly 0 and every composite is the triangle candidate: no field work can change that.
     bool blends = list.count > 1u;
     float tS = s1;
-    bool sdfValid = blends && sphereTraceFrom(worldRay, s0, s1, list, fc.blendOperator, fc.blendRadius, false,
-                                              fromOutside, tS);
+    bool sdfValid = false;
+    if (blends) {
+        BlendRegionCellWalk walk = blendRegionCellWalk(r, inRegion, worldRay, s0, s1);
+        float a;
+        float b;
+        SHARED_DONT_UNROLL for (uint run = 0u; run < 1024u && blendRegionCellRun(walk, a, b); ++run) {
+            // A run can start inside the blended solid, whose surface there (outside the run) is
+            // the union's: that entry point is no surface. Shadow rays leave the solid first.
+            bool later = a > t0;
+            // Runs touch cells the finder kept on either side of their ends: a sliver of margin
+            // keeps rounding at a cell face from shaving a surface point off both runs.
+            float margin = sphereTraceTolerance(b);
+            float a0 = later ? max(s0, a - margin) : a;
+            float b0 = min(s1, b + margin);
+            SphereTraceResult m = sphereTraceMarchCells(worldRay, a0, b0, list, fc.blendOperator, fc.blendRadius, false,
+                                                        shadow || (later && !inRegion), walk);
+            if (m.status != SPHERE_TRACE_HIT) continue;
+            if (inRegion && !shadow && later && m.inside) break;
+            sdfValid = true;
+            tS = m.t;
+            break;
+        }
+    }
+    if (inRegion && !sdfValid) return false;
+    TriangleHit tri;
+    bool triValid = backendHybridTriangle(worldRay, t0, t1, tri);
     Candidate sdf;
     sdf.valid = sdfValid;
     sdf.t = tS;

@@ -45,6 +45,7 @@ layout(set = 0, binding = BINDING_BRICK_INDICES, scalar) MELDRT_READONLY buffer 
 layout(set = 0, binding = BINDING_BRICK_WORK, scalar) MELDRT_READONLY buffer BrickWorkBuffer { GpuBrickWork brickWork[]; };
 layout(set = 0, binding = BINDING_BLEND_REGIONS, scalar) MELDRT_READONLY buffer BlendRegionBuffer { GpuBlendRegion blendRegions[]; };
 layout(set = 0, binding = BINDING_BLEND_BRICKS, scalar) MELDRT_READONLY buffer BlendBrickBuffer { uint blendBricks[]; };
+layout(set = 0, binding = BINDING_BLEND_CELLS, scalar) MELDRT_READONLY buffer BlendCellBuffer { uint blendCells[]; };
 
 layout(push_constant, scalar) uniform PushConstants { FrameConstants frame; };
 
@@ -53,6 +54,7 @@ uint fetchInstanceIndex(uint i) { return instanceIndices[i]; }
 GpuInstance fetchInstance(uint i) { return instances[i]; }
 GpuBlendRegion fetchBlendRegion(uint i) { return blendRegions[i]; }
 uint fetchBlendBrick(uint i) { return blendBricks[i]; }
+uint fetchBlendCellWord(uint i) { return blendCells[i]; }
 GpuMesh fetchMesh(uint i) { return meshes[i]; }
 BvhNode fetchMeshNode(uint i) { return meshNodes[i]; }
 uvec3 fetchTriangle(uint i) { return triangles[i]; }

@@ -12,6 +12,7 @@
 #ifndef MELDRT_SHARED_SPHERE_TRACE_H
 #define MELDRT_SHARED_SPHERE_TRACE_H
 
+#include "blend_regions.h"
 #include "bvh_traversal.h"
 #include "sdf_field.h"
 
@@ -36,14 +37,17 @@ struct SphereTraceResult {
     uint status; // SPHERE_TRACE_*
     float t;     // hit: refined hit distance; otherwise where the march stopped
     uint steps;  // field evaluations of the march
+    bool inside; // the field was negative at tEnter: the ray started inside the solid
 };
 
 SHARED_INLINE float sphereTraceTolerance(float t) {
     return SPHERE_TRACE_EPSILON * max(1.0f, t);
 }
 
-SHARED_INLINE float sphereTraceField(IN(Ray) ray, float t, IN(ContributorList) list, uint op, float radius, bool fine) {
-    return evalBlendedDistance(ray.origin + t * ray.direction, list, op, radius, fine);
+// cells: a blend region's cell grid (blendRegionCellList), or a whole walk for every contributor.
+SHARED_INLINE float sphereTraceField(IN(Ray) ray, float t, IN(ContributorList) list, uint op, float radius, bool fine,
+                                     IN(BlendRegionCellWalk) cells) {
+    return evalBlendedDistance(ray.origin + t * ray.direction, blendRegionCellList(cells, list, t), op, radius, fine);
 }
 
 SHARED_INLINE float sphereTraceSecant(float tA, float dA, float tB, float dB) {
@@ -71,12 +75,16 @@ SHARED_CONST uint SPHERE_TRACE_PHASE_REFINE = 2u;
 // It is one loop with one field evaluation per iteration: march steps, then the probe, then the
 // refinement. Shader compilers inline everything, so a single call site of the field keeps the
 // shader several times smaller than separate march and refinement loops would.
-SHARED_INLINE SphereTraceResult sphereTraceMarch(IN(Ray) ray, float tEnter, float tExit, IN(ContributorList) list,
-                                                 uint op, float radius, bool fine, bool fromOutside) {
+// cells: where the march evaluates only the contributors that matter (a blend region's cell
+// grid: the same field, fewer evaluations), or a whole walk (sphereTraceMarch).
+SHARED_INLINE SphereTraceResult sphereTraceMarchCells(IN(Ray) ray, float tEnter, float tExit, IN(ContributorList) list,
+                                                      uint op, float radius, bool fine, bool fromOutside,
+                                                      IN(BlendRegionCellWalk) cells) {
     SphereTraceResult r;
     r.status = SPHERE_TRACE_MISS;
     r.t = tEnter;
     r.steps = 0u;
+    r.inside = false;
     if (!(tEnter <= tExit)) return r;
     float t = tEnter;
     float tA = 0.0f, dA = 0.0f, tB = 0.0f, dB = 0.0f;
@@ -87,11 +95,12 @@ SHARED_INLINE SphereTraceResult sphereTraceMarch(IN(Ray) ray, float tEnter, floa
     for (uint i = 0u; i < SPHERE_TRACE_MAX_STEPS + 1u + SPHERE_TRACE_REFINE_STEPS; ++i) {
         float tEval = phase == SPHERE_TRACE_PHASE_MARCH ? t
                     : (phase == SPHERE_TRACE_PHASE_PROBE ? tB : sphereTraceSecant(tA, dA, tB, dB));
-        float d = sphereTraceField(ray, tEval, list, op, radius, fine);
+        float d = sphereTraceField(ray, tEval, list, op, radius, fine, cells);
         if (phase == SPHERE_TRACE_PHASE_MARCH) {
             r.steps += 1u;
             r.t = t;
             if (r.steps == 1u && d < 0.0f) {
+                r.inside = true;
                 if (!fromOutside) {
                     r.status = SPHERE_TRACE_HIT;
                     return r;
@@ -147,6 +156,12 @@ SHARED_INLINE SphereTraceResult sphereTraceMarch(IN(Ray) ray, float tEnter, floa
         }
     }
     return r; // not reached: every phase returns within the loop's bound
+}
+
+SHARED_INLINE SphereTraceResult sphereTraceMarch(IN(Ray) ray, float tEnter, float tExit, IN(ContributorList) list,
+                                                 uint op, float radius, bool fine, bool fromOutside) {
+    return sphereTraceMarchCells(ray, tEnter, tExit, list, op, radius, fine, fromOutside,
+                                 blendRegionWholeWalk(ray, tEnter, tExit));
 }
 
 // Sphere traces ray (unit world direction) over [tEnter, tExit] through the blended field of

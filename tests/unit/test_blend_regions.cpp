@@ -21,8 +21,34 @@ namespace {
 
 Scene loadTestScene(const char* relative) { return loadScene(std::string(MELDRT_SOURCE_DIR) + "/" + relative); }
 
-bool inside(const gpu::GpuBlendRegion& r, const glm::vec3& p) {
+bool insideBox(const gpu::GpuBlendRegion& r, const glm::vec3& p) {
     return p.x >= r.lo.x && p.x <= r.hi.x && p.y >= r.lo.y && p.y <= r.hi.y && p.z >= r.lo.z && p.z <= r.hi.z;
+}
+
+// The trace's view of p (a ray from p, at t = 0): the walk over the region's cell grid. Needs
+// the CpuTraceScene of the frame bound (its cell masks).
+gpu::BlendRegionCellWalk cellWalkAt(const gpu::GpuBlendRegion& r, const glm::vec3& p) {
+    gpu::Ray ray;
+    ray.origin = p;
+    ray.direction = glm::vec3(1.0f, 0.0f, 0.0f);
+    return gpu::blendRegionCellWalk(r, true, ray, 0.0f, 0.0f);
+}
+
+// Whether p lies in the region's box and in one of its kept cells (a cell with a mask): where
+// the trace does SDF work. A point within a sliver of a cell face counts for both cells, as the
+// trace's run margin does.
+bool inside(const gpu::GpuBlendRegion& r, const glm::vec3& p) {
+    if (!insideBox(r, p)) return false;
+    if (r.cellDims == 0u) return true;
+    gpu::BlendRegionCellWalk w = cellWalkAt(r, p);
+    glm::vec3 eps = 1e-5f * w.size;
+    for (int i = 0; i < 8; ++i) {
+        glm::vec3 q = w.origin + glm::vec3(i & 1 ? eps.x : -eps.x, i & 2 ? eps.y : -eps.y, i & 4 ? eps.z : -eps.z);
+        glm::ivec3 c = glm::ivec3(glm::floor(q / w.size));
+        if (glm::any(glm::lessThan(c, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(c, w.dims))) continue;
+        if (gpu::blendRegionCellMask(w.bits, w.dims, c) != 0u) return true;
+    }
+    return false;
 }
 
 // A few hybrid instances of the default scene's objects (Suzanne's grid and the four
@@ -59,7 +85,8 @@ TEST_CASE("blend regions hold every point near the blended surface where the ble
     std::mt19937 rng(11);
     std::uniform_real_distribution<float> u(0.0f, 1.0f);
     const int kScenes = 1000, kSamples = 1000;
-    size_t moved = 0, outside = 0, listMismatch = 0, quadraticMoved = 0, lseMoved = 0;
+    size_t moved = 0, outside = 0, listMismatch = 0, cellListMismatch = 0, quadraticMoved = 0, lseMoved = 0;
+    size_t cellContributors = 0, regionContributors = 0; // evaluated per sample: cell lists against region lists
     size_t outsideShrunk = 0; // against regions shrunk by 20 %: shows the check can fail
     for (int sc = 0; sc < kScenes; ++sc) {
         Scene s = randomScene(base, rng);
@@ -68,7 +95,7 @@ TEST_CASE("blend regions hold every point near the blended surface where the ble
         desc.pipeline = PipelineKind::HybridA;
         FrameData frame = prepareFrame(s, geometry, desc, nullptr, &finder);
         const float band = frame.constants.compositionLower;
-        CpuTraceScene trace = CpuTraceScene::fromBuffers(geometry, frame.entries, frame.entryBvh, frame.regions);
+        CpuTraceScene trace = CpuTraceScene::fromBuffers(geometry, frame.entries, frame.entryBvh, frame.regions, frame.regionCells);
         CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
         CpuTraceScene::Bind bindTrace(trace);
         CpuSdfData::Bind bindSdf(sdf);
@@ -92,17 +119,24 @@ TEST_CASE("blend regions hold every point near the blended surface where the ble
                     glm::vec3 c = 0.5f * (r.lo + r.hi), h = 0.4f * (r.hi - r.lo);
                     shrunk.lo = c - h;
                     shrunk.hi = c + h;
-                    inShrunk = inShrunk || (r.entry == e && inside(shrunk, p));
+                    inShrunk = inShrunk || (r.entry == e && insideBox(shrunk, p));
                 }
                 outsideShrunk += inShrunk ? 0 : 1;
                 if (!in) {
                     ++outside;
                     continue;
                 }
-                // The region's pruned list gives the same blend there.
-                float br = gpu::evalBlendedDistance(p, gpu::blendRegionContributors(*in), frame.constants.blendOperator,
+                // The region's pruned list gives the same blend there, and so does the part of it
+                // that the trace evaluates in p's cell.
+                gpu::ContributorList regionList = gpu::blendRegionContributors(*in);
+                float br = gpu::evalBlendedDistance(p, regionList, frame.constants.blendOperator,
                                                     frame.constants.blendRadius, false);
+                float bc = gpu::evalBlendedDistance(p, gpu::blendRegionCellList(cellWalkAt(*in, p), regionList, 0.0f),
+                                                    frame.constants.blendOperator, frame.constants.blendRadius, false);
                 if (!(std::abs(br - b) <= 1e-6f * std::max(1.0f, std::abs(b)))) ++listMismatch;
+                if (!(std::abs(bc - b) <= 1e-6f * std::max(1.0f, std::abs(b)))) ++cellListMismatch;
+                cellContributors += gpu::blendRegionCellList(cellWalkAt(*in, p), regionList, 0.0f).count;
+                regionContributors += regionList.count;
             }
         }
     }
@@ -111,8 +145,12 @@ TEST_CASE("blend regions hold every point near the blended surface where the ble
     CHECK(quadraticMoved > 5000); // the test exercises both operators, often
     CHECK(lseMoved > 5000);
     CHECK(outsideShrunk > 100);
+    INFO("contributors evaluated at those points: " << cellContributors << " with cell lists, " << regionContributors
+                                                    << " with region lists");
     CHECK(outside == 0);
     CHECK(listMismatch == 0);
+    CHECK(cellListMismatch == 0);
+    CHECK(cellContributors < regionContributors); // the cell lists do prune
 }
 
 TEST_CASE("Hybrid-B keeps every brick that holds a point near the blended surface where the blend differs from the union",
@@ -125,7 +163,7 @@ TEST_CASE("Hybrid-B keeps every brick that holds a point near the blended surfac
     std::uniform_real_distribution<float> u(0.0f, 1.0f);
     const int kScenes = 150, kSamples = 400;
     size_t moved = 0, outside = 0, movedCentreRule = 0, outsideCentreRule = 0;
-    uint64_t bricks = 0, kept = 0;
+    uint64_t bricks = 0, kept = 0, maskMismatch = 0, prunedContributors = 0, fullContributors = 0;
     for (int sc = 0; sc < kScenes; ++sc) {
         Scene s = randomScene(base, rng);
         FrameDesc desc;
@@ -134,7 +172,7 @@ TEST_CASE("Hybrid-B keeps every brick that holds a point near the blended surfac
         BrickSetData set = buildBrickSet(s, fields.objects, fields.gridValues);
         FrameData frame = prepareFrame(s, geometry, desc, &set.objectBounds);
         const float band = frame.constants.compositionLower;
-        CpuTraceScene trace = CpuTraceScene::fromBuffers(geometry, frame.entries, frame.entryBvh, frame.regions);
+        CpuTraceScene trace = CpuTraceScene::fromBuffers(geometry, frame.entries, frame.entryBvh, frame.regions, frame.regionCells);
         CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
         CpuTraceScene::Bind bindTrace(trace);
         CpuSdfData::Bind bindSdf(sdf);
@@ -150,11 +188,29 @@ TEST_CASE("Hybrid-B keeps every brick that holds a point near the blended surfac
                 boxes[b].lo = set.bricks[bo.firstBrick + b].lo;
                 boxes[b].hi = set.bricks[bo.firstBrick + b].hi;
             }
-            std::vector<uint8_t> keep(bo.brickCount, 1);
+            std::vector<uint8_t> keep(bo.brickCount, 1), masks;
             BlendRegionStats stats;
-            finder.findBricks(frame, e, list, band, boxes, BlendRegionFinder::kBrickLevels, stats, keep);
+            finder.findBricks(frame, e, list, band, boxes, BlendRegionFinder::kBrickLevels, stats, keep, masks);
             bricks += bo.brickCount;
             for (uint8_t k : keep) kept += k;
+            // A kept brick's texels and ring see the same blend from its mask's contributors.
+            for (uint32_t b = 0; b < bo.brickCount; ++b) {
+                if (!keep[b]) continue;
+                gpu::ContributorList pruned = list;
+                pruned.count = 0;
+                for (uint32_t k = 0; k < list.count; ++k)
+                    if (masks[b] & (1u << k)) pruned.ids[pruned.count++] = list.ids[k];
+                prunedContributors += pruned.count;
+                fullContributors += list.count;
+                glm::vec3 ring = (boxes[b].hi - boxes[b].lo) / float(gpu::BRICK_VOXELS);
+                for (int k = 0; k < 8; ++k) {
+                    glm::vec3 q = boxes[b].lo - ring + (boxes[b].hi - boxes[b].lo + 2.0f * ring) * glm::vec3(u(rng), u(rng), u(rng));
+                    glm::vec3 p = glm::vec3(inst.worldFromObject * glm::vec4(q, 1.0f));
+                    float full = gpu::evalBlendedDistance(p, list, op, radius, false);
+                    float part = gpu::evalBlendedDistance(p, pruned, op, radius, false);
+                    maskMismatch += std::abs(full - part) <= 1e-6f * std::max(1.0f, std::abs(full)) ? 0 : 1;
+                }
+            }
             // A control rule that must be caught: keep a brick only where the blend moves the
             // field at its centre.
             std::vector<uint8_t> centreRule(bo.brickCount, 0);
@@ -182,6 +238,9 @@ TEST_CASE("Hybrid-B keeps every brick that holds a point near the blended surfac
     CHECK(kept < bricks / 2); // the test drops bricks, so it could miss some
     CHECK(outsideCentreRule > 20); // and a too-eager rule is caught
     CHECK(outside == 0);
+    INFO("contributors of kept bricks: " << prunedContributors << " after the masks, " << fullContributors << " listed");
+    CHECK(maskMismatch == 0);
+    CHECK(prunedContributors < fullContributors);
 }
 
 TEST_CASE("instances out of each other's reach have no blend regions; close ones do", "[regions]") {

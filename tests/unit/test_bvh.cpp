@@ -819,7 +819,8 @@ layout(scalar, binding = 7) writeonly buffer H { vec4 results[]; };
 BvhNode fetchInstanceNode(uint i) { return instanceNodes[i]; }
 uint fetchInstanceIndex(uint i) { return instanceIndices[i]; }
 GpuInstance fetchInstance(uint i) { return instances[i]; }
-GpuBlendRegion fetchBlendRegion(uint i) { GpuBlendRegion r; r.lo = vec3(0.0); r.hi = vec3(0.0); r.entry = 0u; r.count = 0u; for (uint k = 0u; k < MAX_BLEND_CONTRIBUTORS; ++k) r.ids[k] = 0u; return r; }
+GpuBlendRegion fetchBlendRegion(uint i) { GpuBlendRegion r; r.lo = vec3(0.0); r.hi = vec3(0.0); r.entry = 0u; r.count = 0u; for (uint k = 0u; k < MAX_BLEND_CONTRIBUTORS; ++k) r.ids[k] = 0u; r.cellOrigin = vec3(0.0f); r.cellMasks = 0u; r.cellSize = vec3(1.0f); r.cellDims = 0u; return r; }
+uint fetchBlendCellWord(uint) { return 0u; }
 GpuMesh fetchMesh(uint i) { return meshes[i]; }
 BvhNode fetchMeshNode(uint i) { return meshNodes[i]; }
 uvec3 fetchTriangle(uint i) { return triangles[i]; }

@@ -56,7 +56,8 @@ GpuInstance fetchInstance(uint i) { return instances[i]; }
 // kernel never traces triangles, so they return empty records.
 BvhNode fetchInstanceNode(uint i) { BvhNode n; n.lo = vec3(0.0f); n.hi = vec3(0.0f); n.first = 0u; n.count = 0u; return n; }
 uint fetchInstanceIndex(uint i) { return 0u; }
-GpuBlendRegion fetchBlendRegion(uint i) { GpuBlendRegion r; r.lo = vec3(0.0f); r.hi = vec3(0.0f); r.entry = 0u; r.count = 0u; for (uint k = 0u; k < MAX_BLEND_CONTRIBUTORS; ++k) r.ids[k] = 0u; return r; }
+GpuBlendRegion fetchBlendRegion(uint i) { GpuBlendRegion r; r.lo = vec3(0.0f); r.hi = vec3(0.0f); r.entry = 0u; r.count = 0u; for (uint k = 0u; k < MAX_BLEND_CONTRIBUTORS; ++k) r.ids[k] = 0u; r.cellOrigin = vec3(0.0f); r.cellMasks = 0u; r.cellSize = vec3(1.0f); r.cellDims = 0u; return r; }
+uint fetchBlendCellWord(uint i) { return 0u; }
 GpuMesh fetchMesh(uint i) { GpuMesh m; m.nodeOffset = 0u; m.triangleOffset = 0u; m.triangleCount = 0u; m.vertexCount = 0u; return m; }
 BvhNode fetchMeshNode(uint i) { return fetchInstanceNode(i); }
 uvec3 fetchTriangle(uint i) { return uvec3(0u); }
