@@ -189,6 +189,9 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
     float tS = RAY_TMAX;
     bool sdfValid = isActive && traceBrickSlot(inst, bo, b, slot, worldRay, t0, t1, shadow, tS);
     if (!sdfValid && !holdsTriangles) return false;
+    // Selective scheme: the hybrid triangles are in both ray masks and seen directly, so a brick
+    // without a root of its own would only report one of them again: no triangle lookup.
+    if (!sdfValid && (fc.flags & FRAME_FLAG_BLEND_BRICKS) != 0u) return false;
     // The brick reports only results inside itself (below), so without a root of its own it
     // can only report a triangle inside it: look there alone, a much shorter query. A shadow
     // ray judges each triangle by itself, so it too looks inside the brick only.
