@@ -59,7 +59,8 @@ struct Renderer::Impl {
     std::vector<AccelerationStructure> entryBrickBlases;
     std::vector<std::vector<uint32_t>> entryBrickSlotted; // the slotted bricks each BLAS holds
     Buffer blendBricks;
-    Buffer blendCells; // the regions' cell bits
+    std::vector<uint32_t> blendBrickLists; // what blendBricks holds
+    Buffer blendCells; // the regions' cell masks
     Buffer brickObjects, bricks, brickNodes, brickIndices, brickSlots, brickWords, brickActive, brickWork;
     uint32_t brickSlotCapacity = 0;
     uint64_t brickSlotLimit = UINT64_MAX; // most slots the budget holds (set with the brick set)
@@ -307,7 +308,10 @@ struct Renderer::Impl {
             }
             entryBrickBlases[e] = buildProceduralBlas(ctx, boxes);
         }
-        refillStorageBuffer(ctx, blendBricks, lists, MemoryCategory::BrickData);
+        if (lists != blendBrickLists) { // static frames keep theirs: no upload
+            refillStorageBuffer(ctx, blendBricks, lists, MemoryCategory::BrickData);
+            blendBrickLists = std::move(lists);
+        }
         stats.regionBlasMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     }
 
