@@ -74,7 +74,7 @@ SHARED_CONST float BVH_HUGE = 3.0e38f;
 // this function (defined once by every includer, see sdf_trace.h) for the first surface hit
 // inside (tMin, tMax) and records it with triangleIndex = HIT_PROCEDURAL. A leaf slot with
 // ENTRY_REGION_BIT is blend region `region` (fetchBlendRegion) of procedural entry `entry`: the
-// same question, with the SDF work confined to the region's box; otherwise region is
+// same question, with the SDF work confined to the region's kept cells; otherwise region is
 // NO_BLEND_REGION.
 bool intersectProceduralEntry(uint entry, uint region, IN(Ray) worldRay, float tMin, float tMax, OUT(float) tHit);
 
