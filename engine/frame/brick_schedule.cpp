@@ -88,13 +88,32 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     // candidates, and the region test (findBricks) keeps those where the blend can move the
     // surface. Entries are tested in batches on all hardware threads; a batch at a time, so a
     // scene over the slot budget stops soon after the first instance past it.
+    // Per entry of the batch: its contributors and, per brick, the list entries whose padded
+    // boxes reach the brick (bit k: list entry k; bit 0, the entry itself, always), computed
+    // once and used by the region test and the work lists alike.
+    std::vector<gpu::ContributorList> lists;
+    std::vector<std::vector<uint8_t>> reaches;
+    auto reachOf = [&](uint32_t e, const gpu::ContributorList& list, std::vector<uint8_t>& reach) {
+        const gpu::GpuInstance& entry = frame.entries[e];
+        const gpu::GpuBrickObject& bo = set_->objects[entry.objectIndex];
+        reach.assign(bo.brickCount, 1);
+        for (uint32_t b = 0; b < bo.brickCount; ++b) {
+            const gpu::GpuBrick& brick = set_->bricks[bo.firstBrick + b];
+            Aabb local;
+            local.lo = brick.lo;
+            local.hi = brick.hi;
+            Aabb world = transformAabb(entry.worldFromObject, local);
+            for (uint32_t k = 1; k < list.count; ++k)
+                if (boxesOverlap(world, frame.entryBounds[list.ids[k]])) reach[b] |= uint8_t(1u << k);
+        }
+    };
     std::vector<std::vector<uint8_t>> keeps, masks; // masks: per brick, the list entries that matter
-    const std::vector<uint8_t> noKeep;
     uint32_t batchBegin = 0, batchEnd = 0;
     auto testBatch = [&](uint32_t begin, uint32_t end) {
         keeps.assign(end - begin, {});
         masks.assign(end - begin, {});
-        std::vector<gpu::ContributorList> lists(end - begin);
+        lists.assign(end - begin, {});
+        reaches.assign(end - begin, {});
         std::vector<std::vector<Aabb>> boxes(end - begin);
         for (uint32_t e = begin; e < end; ++e) {
             const gpu::GpuInstance& entry = frame.entries[e];
@@ -102,17 +121,16 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             const gpu::GpuBrickObject& bo = set_->objects[entry.objectIndex];
             gpu::ContributorList& list = lists[e - begin];
             list = gpu::gatherContributors(e);
+            std::vector<uint8_t>& reach = reaches[e - begin];
+            reachOf(e, list, reach);
             std::vector<uint8_t>& keep = keeps[e - begin];
             std::vector<Aabb>& box = boxes[e - begin];
             box.resize(bo.brickCount);
             keep.assign(bo.brickCount, 0);
             for (uint32_t b = 0; b < bo.brickCount; ++b) {
-                const gpu::GpuBrick& brick = set_->bricks[bo.firstBrick + b];
-                box[b].lo = brick.lo;
-                box[b].hi = brick.hi;
-                Aabb world = transformAabb(entry.worldFromObject, box[b]);
-                for (uint32_t k = 1; k < list.count && !keep[b]; ++k)
-                    keep[b] = boxesOverlap(world, frame.entryBounds[list.ids[k]]) ? 1 : 0;
+                box[b].lo = set_->bricks[bo.firstBrick + b].lo;
+                box[b].hi = set_->bricks[bo.firstBrick + b].hi;
+                keep[b] = reach[b] > 1 ? 1 : 0; // another contributor's box reaches it
             }
         }
         regions->reserve(frame.entries.size()); // no thread resizes the finder's cache
@@ -139,31 +157,32 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
         st.bricks.resize(bo.brickCount);
         entry.brickSlotOffset = uint32_t(plan.slotTable.size());
         plan.bricksTotal += bo.brickCount;
-        gpu::ContributorList list = gpu::gatherContributors(e);
         if (selective && e >= batchEnd) {
             batchBegin = e;
             batchEnd = uint32_t(std::min<size_t>(frame.entries.size(), size_t(e) + kRegionBatch));
             testBatch(batchBegin, batchEnd);
         }
-        const std::vector<uint8_t>& keep = selective ? keeps[e - batchBegin] : noKeep;
-        const std::vector<uint8_t>& mask = selective ? masks[e - batchBegin] : noKeep;
+        // The thesis's schemes have no batch: their lists and reaches are computed here.
+        gpu::ContributorList ownList;
+        std::vector<uint8_t> ownReach;
+        if (!selective) {
+            ownList = gpu::gatherContributors(e);
+            reachOf(e, ownList, ownReach);
+        }
+        const gpu::ContributorList& list = selective ? lists[e - batchBegin] : ownList;
+        const std::vector<uint8_t>& reach = selective ? reaches[e - batchBegin] : ownReach;
         for (uint32_t b = 0; b < bo.brickCount; ++b) {
-            const gpu::GpuBrick& brick = set_->bricks[bo.firstBrick + b];
-            Aabb local;
-            local.lo = brick.lo;
-            local.hi = brick.hi;
-            Aabb world = transformAabb(entry.worldFromObject, local);
             gpu::GpuBrickWork w{};
             w.entry = e;
             w.brick = bo.firstBrick + b;
             w.ids[0] = e;
             w.count = 1;
             std::vector<uint32_t> contributors{i};
-            // Selective: only the contributors the region test found can change the blend on the
-            // brick's texels; the others are exact no-ops there (findBricks).
-            uint32_t matter = selective ? mask[b] : 0xFFu;
+            // Selective: of the contributors whose boxes reach the brick, only those the region
+            // test found can change the blend on its texels; the others are exact no-ops there.
+            uint32_t matter = reach[b] & (selective ? masks[e - batchBegin][b] : 0xFFu);
             for (uint32_t k = 1; k < list.count; ++k)
-                if ((matter & (1u << k)) && boxesOverlap(world, frame.entryBounds[list.ids[k]])) {
+                if (matter & (1u << k)) {
                     w.ids[w.count++] = list.ids[k];
                     contributors.push_back(frame.entryInstance[list.ids[k]]);
                 }
@@ -172,7 +191,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             bool reached = w.count > 1;
             // Selective scheme: only bricks where the blend can move the surface exist; the
             // others are the instance's triangles, with no slot at all.
-            if (selective && !(reached && keep[b])) {
+            if (selective && !(reached && keeps[e - batchBegin][b])) {
                 if (bs.slot != kNoSlot) release(bs.slot);
                 bs.slot = kNoSlot;
                 bs.contributors.clear();

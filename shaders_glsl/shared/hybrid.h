@@ -128,7 +128,8 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, u
         float b;
         SHARED_DONT_UNROLL for (uint run = 0u; run < 1024u && blendRegionCellRun(walk, a, b); ++run) {
             // A run can start inside the blended solid, whose surface there (outside the run) is
-            // the union's: that entry point is no surface. Shadow rays leave the solid first.
+            // the union's: that entry point is no surface. Shadow rays leave the solid first; a
+            // primary ray stops (below). Only a region's runs start past t0.
             bool later = a > t0;
             // Runs touch cells the finder kept on either side of their ends: a sliver of margin
             // keeps rounding at a cell face from shaving a surface point off both runs.
@@ -136,9 +137,9 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, u
             float a0 = later ? max(s0, a - margin) : a;
             float b0 = min(s1, b + margin);
             SphereTraceResult m = sphereTraceMarchCells(worldRay, a0, b0, list, fc.blendOperator, fc.blendRadius, false,
-                                                        shadow || (later && !inRegion), walk);
+                                                        shadow, walk);
             if (m.status != SPHERE_TRACE_HIT) continue;
-            if (inRegion && !shadow && later && m.inside) break;
+            if (!shadow && later && m.inside) break;
             sdfValid = true;
             tS = m.t;
             break;
