@@ -131,11 +131,12 @@ TEST_CASE("blend regions hold every point near the blended surface where the ble
                 gpu::ContributorList regionList = gpu::blendRegionContributors(*in);
                 float br = gpu::evalBlendedDistance(p, regionList, frame.constants.blendOperator,
                                                     frame.constants.blendRadius, false);
-                float bc = gpu::evalBlendedDistance(p, gpu::blendRegionCellList(cellWalkAt(*in, p), regionList, 0.0f),
-                                                    frame.constants.blendOperator, frame.constants.blendRadius, false);
+                gpu::ContributorList cellList = gpu::blendRegionCellList(cellWalkAt(*in, p), regionList, 0.0f);
+                float bc = gpu::evalBlendedDistance(p, cellList, frame.constants.blendOperator,
+                                                    frame.constants.blendRadius, false);
                 if (!(std::abs(br - b) <= 1e-6f * std::max(1.0f, std::abs(b)))) ++listMismatch;
                 if (!(std::abs(bc - b) <= 1e-6f * std::max(1.0f, std::abs(b)))) ++cellListMismatch;
-                cellContributors += gpu::blendRegionCellList(cellWalkAt(*in, p), regionList, 0.0f).count;
+                cellContributors += cellList.count;
                 regionContributors += regionList.count;
             }
         }
