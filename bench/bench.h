@@ -110,6 +110,7 @@ struct RunResult {
     double bricksSlottedAvg = 0.0;  // Hybrid-B: bricks with a slot of their own (not base slots)
     double regionsAvg = 0.0;        // selective scheme: blend regions per frame
     double regionCpuMs = 0.0;       // ... and their search plus (rt) region BLAS build, per frame
+    uint32_t regionDepthMin = 0, regionDepthMax = 0; // Hybrid-A: octree depths of the regions (0: none)
     bool hasRegionPixels = false;
     double regionPixelShare = 0.0;  // quality frame: pixels whose primary ray crosses a blend region
     std::array<uint64_t, std::size_t(MemoryCategory::Count)> memBytes{};

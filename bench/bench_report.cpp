@@ -57,6 +57,13 @@ std::string fmt(double v, int prec = 2) {
     return buf;
 }
 
+// ", depth 5" or ", depth 4-5": the regions' octree depths (none: "").
+std::string depthText(const RunResult& r) {
+    if (r.regionDepthMax == 0) return "";
+    return ", depth " + std::to_string(r.regionDepthMin) +
+           (r.regionDepthMin == r.regionDepthMax ? "" : "-" + std::to_string(r.regionDepthMax));
+}
+
 class Results {
 public:
     explicit Results(const BenchReport& r) : r_(r) {}
@@ -107,7 +114,8 @@ const char* kCsvHeader =
     "outside_pixels,outside_mae,outside_psnr_db,outside_differing,inside_pixels,inside_mae,inside_psnr_db,"
     "inside_differing,ratio_vs_sdf_only,thesis_avg_ms,thesis_fps,thesis_ratio_vs_sdf_only,thesis_mem_total_kb,"
     "exact_pixels,exact_hit_mismatch,exact_other_surface,exact_z_mae,exact_normal_deg,exact_mae,exact_psnr_db,"
-    "specks,speck_surface_pixels,bricks_slotted_avg,regions_avg,region_cpu_ms,region_pixel_share";
+    "specks,speck_surface_pixels,bricks_slotted_avg,regions_avg,region_cpu_ms,region_pixel_share,region_depth_min,"
+    "region_depth_max";
 
 void writeCsv(const BenchReport& rep, const std::filesystem::path& file) {
     Results res(rep);
@@ -152,6 +160,8 @@ void writeCsv(const BenchReport& rep, const std::filesystem::path& file) {
         row << "," << (r.missing ? kMissing : sp ? std::to_string(r.speckSurfacePixels) : "");
         for (double v : {r.bricksSlottedAvg, r.regionsAvg, r.regionCpuMs}) row << "," << (r.missing ? kMissing : fmt(v, 3));
         row << "," << (r.missing ? kMissing : r.hasRegionPixels ? fmt(r.regionPixelShare, 4) : "");
+        for (uint32_t d : {r.regionDepthMin, r.regionDepthMax})
+            row << "," << (r.missing ? kMissing : r.regionDepthMax > 0 ? std::to_string(d) : "");
         f << row.str() << "\n";
     }
     if (!f) throw Error("cannot write " + file.string());
@@ -203,6 +213,7 @@ void writeJson(const BenchReport& rep, const std::filesystem::path& file) {
         x["bricks"] = {{"updated_avg", r.bricksUpdatedAvg}, {"total", r.bricksTotal}, {"slotted_avg", r.bricksSlottedAvg}};
         x["blend_regions"] = {{"avg", r.regionsAvg}, {"cpu_ms", r.regionCpuMs}};
         if (r.hasRegionPixels) x["blend_regions"]["pixel_share"] = r.regionPixelShare;
+        if (r.regionDepthMax > 0) x["blend_regions"]["depth"] = {{"min", r.regionDepthMin}, {"max", r.regionDepthMax}};
         json m;
         for (std::size_t c = 0; c < std::size_t(MemoryCategory::Count); ++c)
             m[toString(MemoryCategory(c))] = r.memBytes[c];
@@ -612,7 +623,7 @@ void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::file
                 }
             md << "\n### Per-pass breakdown (" << d.backend << ", " << toString(v) << "), average ms per frame\n\n";
             md << "| Instance Count | Method | TLAS build (GPU) | Brick update (GPU) | Trace (GPU) | Instance BVH (CPU) | "
-                  "Proximity BVH (CPU) | Blend regions: count, search + BLAS (CPU), pixels crossing one | Bricks updated / slotted / total "
+                  "Proximity BVH (CPU) | Blend regions: count, search + BLAS (CPU), octree depth, pixels crossing one | Bricks updated / slotted / total "
                   "|\n|---|---|---|---|---|---|---|---|---|\n";
             for (uint32_t c : o.counts)
                 for (Method m : o.methods) {
@@ -630,6 +641,7 @@ void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::file
                            << (!selective ? "-"
                                : hb       ? "bricks, " + fmt(r->regionCpuMs, 2) + " ms"
                                           : fmt(r->regionsAvg, 1) + ", " + fmt(r->regionCpuMs, 2) + " ms" +
+                                                depthText(*r) +
                                                 (r->hasRegionPixels ? ", " + fmt(100.0 * r->regionPixelShare, 1) + " % of pixels" : ""))
                            << " | "
                            << (hb ? fmt(r->bricksUpdatedAvg, 1) + " / " + fmt(r->bricksSlottedAvg, 1) + " / " +

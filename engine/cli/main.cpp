@@ -113,9 +113,10 @@ void printStats(const std::string& name, const FrameStats& s) {
                       (unsigned long long)s.regions.cellsKept, (unsigned long long)s.regions.cellsTested,
                       s.regions.entriesBlending, s.regions.cpuMs);
     else
-        std::snprintf(regions, sizeof regions, "blend regions %u, %llu cells kept, for %u entries blending (%llu cells tested, %.3f ms CPU)",
+        std::snprintf(regions, sizeof regions,
+                      "blend regions %u, %llu cells kept, for %u entries blending (octree depth %u-%u, %llu cells tested, %.3f ms CPU)",
                       s.regions.regions, (unsigned long long)s.regions.cellsKept, s.regions.entriesBlending,
-                      (unsigned long long)s.regions.cellsTested, s.regions.cpuMs);
+                      s.regions.depthMin, s.regions.depthMax, (unsigned long long)s.regions.cellsTested, s.regions.cpuMs);
     std::fprintf(stderr,
                  "meldrt: %s: frame %.2f ms wall; GPU tlas %.2f, bricks %.2f, trace %.2f ms%s; CPU instance BVH %.3f, "
                  "proximity BVH %.3f ms; bricks updated %u of %u (%u slotted); %s\n",

@@ -18,6 +18,9 @@
 
 namespace meldrt {
 
+// Cell masks are bytes (GpuBlendRegion): one bit per contributor.
+static_assert(gpu::MAX_BLEND_CONTRIBUTORS <= 8u);
+
 namespace {
 
 // Per voxel (the cell between 8 centres): the norm of the three partial-derivative bounds.
@@ -55,6 +58,32 @@ GridLipschitzBlocks::GridLipschitzBlocks(const float* v, uint32_t n) : n_(n) {
         float& b = values_[(size_t(z / kBlockVoxels) * blocks_ + y / kBlockVoxels) * blocks_ + x / kBlockVoxels];
         b = std::max(b, l);
     });
+    // Separable: maxima along x, then of those along y, then along z.
+    const size_t count = size_t(blocks_) * blocks_ * blocks_;
+    auto at = [&](uint32_t x, uint32_t y, uint32_t z) { return (size_t(z) * blocks_ + y) * blocks_ + x; };
+    auto slide = [&](const float* in, float* out, uint32_t span, uint32_t axis) {
+        for (uint32_t z = 0; z < blocks_; ++z)
+            for (uint32_t y = 0; y < blocks_; ++y)
+                for (uint32_t x = 0; x < blocks_; ++x) {
+                    glm::uvec3 p(x, y, z);
+                    float m = in[at(x, y, z)];
+                    for (uint32_t k = 1; k < span && p[axis] + k < blocks_; ++k) {
+                        glm::uvec3 q = p;
+                        q[axis] += k;
+                        m = std::max(m, in[at(q.x, q.y, q.z)]);
+                    }
+                    out[at(x, y, z)] = m;
+                }
+    };
+    std::vector<float> alongX(kWindow * count), alongXY(kWindow * kWindow * count);
+    for (uint32_t sx = 0; sx < kWindow; ++sx) slide(values_.data(), &alongX[sx * count], sx + 1, 0);
+    for (uint32_t sy = 0; sy < kWindow; ++sy)
+        for (uint32_t sx = 0; sx < kWindow; ++sx)
+            slide(&alongX[sx * count], &alongXY[(sy * kWindow + sx) * count], sy + 1, 1);
+    windows_.resize(kWindow * kWindow * kWindow * count);
+    for (uint32_t sz = 0; sz < kWindow; ++sz)
+        for (uint32_t sxy = 0; sxy < kWindow * kWindow; ++sxy)
+            slide(&alongXY[sxy * count], &windows_[(sz * kWindow * kWindow + sxy) * count], sz + 1, 2);
 }
 
 float GridLipschitzBlocks::over(const glm::vec3& lo, const glm::vec3& hi) const {
@@ -67,6 +96,12 @@ float GridLipschitzBlocks::over(const glm::vec3& lo, const glm::vec3& hi) const 
     glm::uvec3 a(voxel(lo.x), voxel(lo.y), voxel(lo.z)), b(voxel(hi.x), voxel(hi.y), voxel(hi.z));
     a /= kBlockVoxels;
     b /= kBlockVoxels;
+    glm::uvec3 span = b - a; // blocks - 1 per axis
+    if (span.x < kWindow && span.y < kWindow && span.z < kWindow) {
+        size_t count = size_t(blocks_) * blocks_ * blocks_;
+        size_t table = (size_t(span.z) * kWindow + span.y) * kWindow + span.x;
+        return windows_[table * count + (size_t(a.z) * blocks_ + a.y) * blocks_ + a.x];
+    }
     float best = 1.0f;
     for (uint32_t z = a.z; z <= b.z; ++z)
         for (uint32_t y = a.y; y <= b.y; ++y)
@@ -149,14 +184,21 @@ struct Search {
     // the blend in the cell. The others are exact no-ops there: a hard fold that keeps the
     // running value returns it bit for bit (smoothMinQuadratic's term is 0, its weights 1 and 0),
     // and an LSE term the reach or more above the minimum weighs exactly 0. The entry (bit 0) is kept.
-    uint32_t mayBlend(const glm::vec3& c, float h) {
+    // active: the contributors to consider (bit k: list entry k), the mask of an enclosing cell
+    // or all of them. The others are exact no-ops over that cell, so over this one too: the
+    // blend over the active ones is the blend, and their union the union (a no-op is never the
+    // strict minimum). Leaving them out changes no answer and saves their samples.
+    uint32_t mayBlend(const glm::vec3& c, float h, uint32_t active = ~0u) {
         ++tested;
         if (!(radius > 0.0f)) return 0; // both operators are the hard minimum
         const auto& ks = *contributors;
         lo.resize(ks.size());
         hi.resize(ks.size());
+        active |= 1u; // the entry itself
+        auto on = [&](size_t j) { return (active >> j) & 1u; };
         float unionLo = 1e30f, unionHi = 1e30f;
         for (size_t j = 0; j < ks.size(); ++j) {
+            if (!on(j)) continue;
             const Contributor& k = ks[j];
             glm::vec3 p = gpu::instanceObjectPoint(k.instance, c);
             float d = gpu::contributorDistance(k.instance, k.object, p, false);
@@ -171,6 +213,7 @@ struct Search {
         // blend of the lower bounds bounds the blend from below, that of the upper ones above.
         gpu::DistanceBlend accLoB = gpu::distanceBlendInit(), accHiB = gpu::distanceBlendInit();
         for (size_t j = 0; j < ks.size(); ++j) {
+            if (!on(j)) continue;
             gpu::distanceBlendAdd(accLoB, lo[j], op, radius);
             gpu::distanceBlendAdd(accHiB, hi[j], op, radius);
         }
@@ -182,7 +225,7 @@ struct Search {
             // Terms the reach or more above the smallest distance weigh exactly 0 (sdf_blend.h).
             uint32_t matter = 0;
             for (size_t j = 0; j < ks.size(); ++j)
-                if (lo[j] < unionHi + gpu::lseReach(radius)) {
+                if (on(j) && lo[j] < unionHi + gpu::lseReach(radius)) {
                     ++matter;
                     mask |= 1u << j;
                 }
@@ -193,6 +236,7 @@ struct Search {
             float accLo = lo[0], accHi = hi[0];
             uint32_t soft = 0;
             for (size_t j = 1; j < ks.size(); ++j) {
+                if (!on(j)) continue; // a no-op fold: the running value stays, bit for bit
                 bool keeps = lo[j] - accHi >= radius;         // hard, the running value stays
                 bool hard = keeps || accLo - hi[j] >= radius; // or hard, the new distance wins
                 if (!keeps) mask |= 1u << j;
@@ -205,12 +249,12 @@ struct Search {
         return mask;
     }
 
-    void visit(uint32_t level, uint32_t x, uint32_t y, uint32_t z) {
+    void visit(uint32_t level, uint32_t x, uint32_t y, uint32_t z, uint32_t active = ~0u) {
         uint32_t span = 1u << (depth - level); // leaves per axis under this cell
         glm::vec3 lo = rootLo + leafSize * glm::vec3(float(x), float(y), float(z));
         glm::vec3 size = leafSize * float(span);
         float h = 0.5f * glm::length(size);
-        uint32_t mask = mayBlend(lo + 0.5f * size, h);
+        uint32_t mask = mayBlend(lo + 0.5f * size, h, active);
         if (mask == 0) return;
         if (level == depth) {
             kept.push_back({x, y, z, mask});
@@ -218,7 +262,7 @@ struct Search {
         }
         uint32_t half = span / 2;
         for (uint32_t i = 0; i < 8; ++i)
-            visit(level + 1, x + ((i & 1) ? half : 0), y + ((i & 2) ? half : 0), z + ((i & 4) ? half : 0));
+            visit(level + 1, x + ((i & 1) ? half : 0), y + ((i & 2) ? half : 0), z + ((i & 4) ? half : 0), mask);
     }
 
     // Whether the object-space box [lo, hi] of an instance (worldFromObject, uniform scale) holds
@@ -226,53 +270,78 @@ struct Search {
     // transformed centre with the half-diagonal times the scale (tighter than a world AABB of a
     // rotated box).
     bool boxMayBlend(const glm::mat4& worldFromObject, float scale, const glm::vec3& lo, const glm::vec3& hi,
-                     uint32_t levels) {
+                     uint32_t levels, uint32_t active = ~0u) {
         glm::vec3 size = hi - lo;
         glm::vec3 c = glm::vec3(worldFromObject * glm::vec4(lo + 0.5f * size, 1.0f));
-        if (mayBlend(c, 0.5f * glm::length(size) * scale) == 0) return false;
+        uint32_t mask = mayBlend(c, 0.5f * glm::length(size) * scale, active);
+        if (mask == 0) return false;
         if (levels == 0) return true;
         glm::vec3 half = 0.5f * size;
         for (uint32_t i = 0; i < 8; ++i) {
             glm::vec3 childLo = lo + half * glm::vec3(float(i & 1), float((i >> 1) & 1), float(i >> 2));
-            if (boxMayBlend(worldFromObject, scale, childLo, childLo + half, levels - 1)) return true;
+            if (boxMayBlend(worldFromObject, scale, childLo, childLo + half, levels - 1, mask)) return true;
         }
         return false;
     }
 };
 
-// Connected groups (26-neighbourhood) of the kept cells, as boxes of cell coordinates.
-std::vector<std::pair<CellKey, CellKey>> groupCells(const std::vector<CellKey>& cells) {
+// Connected groups (26-neighbourhood) of kept cells with the same mask, as boxes of cell
+// coordinates; side: cells per axis of the octree's finest level.
+std::vector<std::pair<CellKey, CellKey>> groupCells(const std::vector<CellKey>& cells, uint32_t side) {
+    // Cell index + 1 by position: a dense grid up to 64^3 cells (the octree's usual depths), a
+    // hash map past it.
+    const bool dense = side <= 64;
+    std::vector<uint32_t> grid;
     std::unordered_map<CellKey, uint32_t, CellKeyHash> index;
-    for (uint32_t i = 0; i < cells.size(); ++i) index.emplace(cells[i], i);
+    if (dense) {
+        grid.assign(size_t(side) * side * side, 0u);
+        for (uint32_t i = 0; i < cells.size(); ++i) grid[(size_t(cells[i].z) * side + cells[i].y) * side + cells[i].x] = i + 1;
+    } else {
+        for (uint32_t i = 0; i < cells.size(); ++i) index.emplace(cells[i], i);
+    }
+    auto lookup = [&](const CellKey& n) -> uint32_t { // index + 1 of the cell n (same mask), 0 if none
+        if (!dense) {
+            auto it = index.find(n);
+            return it == index.end() ? 0u : it->second + 1;
+        }
+        if (n.x >= side || n.y >= side || n.z >= side) return 0u; // off the grid (also -1 wrapped)
+        uint32_t i = grid[(size_t(n.z) * side + n.y) * side + n.x];
+        return i != 0 && cells[i - 1].mask == n.mask ? i : 0u;
+    };
     std::vector<uint32_t> parent(cells.size());
     std::iota(parent.begin(), parent.end(), 0u);
     auto find = [&](uint32_t a) {
         while (parent[a] != a) a = parent[a] = parent[parent[a]];
         return a;
     };
+    // Each neighbouring pair once: the 13 neighbours before the cell in z, y, x order.
     for (uint32_t i = 0; i < cells.size(); ++i)
-        for (int dz = -1; dz <= 1; ++dz)
-            for (int dy = -1; dy <= 1; ++dy)
-                for (int dx = -1; dx <= 1; ++dx) {
+        for (int dz = -1; dz <= 0; ++dz)
+            for (int dy = -1; dy <= (dz < 0 ? 1 : 0); ++dy)
+                for (int dx = -1; dx <= (dz < 0 || dy < 0 ? 1 : -1); ++dx) {
                     CellKey n{uint32_t(int(cells[i].x) + dx), uint32_t(int(cells[i].y) + dy), uint32_t(int(cells[i].z) + dz),
                               cells[i].mask};
-                    auto it = index.find(n);
-                    if (it != index.end()) parent[find(i)] = find(it->second);
+                    if (uint32_t j = lookup(n)) parent[find(i)] = find(j - 1);
                 }
-    std::unordered_map<uint32_t, std::pair<CellKey, CellKey>> boxes;
+    std::vector<int32_t> boxOf(cells.size(), -1); // per root
+    std::vector<std::pair<CellKey, CellKey>> out;
     for (uint32_t i = 0; i < cells.size(); ++i) {
-        auto [it, inserted] = boxes.emplace(find(i), std::make_pair(cells[i], cells[i]));
-        if (inserted) continue;
-        CellKey& lo = it->second.first;
-        CellKey& hi = it->second.second;
+        uint32_t root = find(i);
+        if (boxOf[root] < 0) {
+            boxOf[root] = int32_t(out.size());
+            out.emplace_back(cells[i], cells[i]);
+            continue;
+        }
+        CellKey& lo = out[size_t(boxOf[root])].first;
+        CellKey& hi = out[size_t(boxOf[root])].second;
         lo = {std::min(lo.x, cells[i].x), std::min(lo.y, cells[i].y), std::min(lo.z, cells[i].z), lo.mask};
         hi = {std::max(hi.x, cells[i].x), std::max(hi.y, cells[i].y), std::max(hi.z, cells[i].z), hi.mask};
     }
-    std::vector<std::pair<CellKey, CellKey>> out;
-    for (auto& [root, box] : boxes) out.push_back(box);
-    // Deterministic order (the map's is not).
+    // The same order as before the dense index (the octree's visit order is deterministic, but
+    // the boxes' order names the regions: keep it independent of how they were found).
     std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) {
-        return std::tie(a.first.z, a.first.y, a.first.x, a.first.mask) < std::tie(b.first.z, b.first.y, b.first.x, b.first.mask);
+        return std::tie(a.first.z, a.first.y, a.first.x, a.first.mask, a.second.z, a.second.y, a.second.x) <
+               std::tie(b.first.z, b.first.y, b.first.x, b.first.mask, b.second.z, b.second.y, b.second.x);
     });
     return out;
 }
@@ -358,6 +427,27 @@ double regionPixelShare(const AovImage& image, const gpu::FrameConstants& fc, co
     return image.pixels.empty() ? 0.0 : double(crossing) / double(image.pixels.size());
 }
 
+uint32_t BlendRegionFinder::autoDepth(const gpu::FrameConstants& fc, const gpu::GpuBox& box) {
+    // The box's corners in normalised image coordinates ([-1, 1] across the image).
+    glm::vec2 lo(1e30f), hi(-1e30f);
+    for (uint32_t i = 0; i < 8; ++i) {
+        glm::vec3 p((i & 1) ? box.hi.x : box.lo.x, (i & 2) ? box.hi.y : box.lo.y, (i & 4) ? box.hi.z : box.lo.z);
+        glm::vec3 v = p - fc.cameraPosition;
+        float z = glm::dot(v, fc.cameraForward);
+        if (!(z > 1e-6f)) return kMaxAutoDepth; // reaches behind the camera: it can fill the image
+        glm::vec2 q(glm::dot(v, fc.cameraRight) / (z * fc.tanHalfFovY * fc.aspect), glm::dot(v, fc.cameraUp) / (z * fc.tanHalfFovY));
+        lo = glm::min(lo, q);
+        hi = glm::max(hi, q);
+    }
+    lo = glm::clamp(lo, glm::vec2(-1.0f), glm::vec2(1.0f));
+    hi = glm::clamp(hi, glm::vec2(-1.0f), glm::vec2(1.0f));
+    glm::vec2 pixels = (hi - lo) * 0.5f * glm::vec2(float(fc.width), float(fc.height));
+    float extent = pixels.x > 0.0f && pixels.y > 0.0f ? std::max(pixels.x, pixels.y) : 0.0f; // 0: off the image
+    uint32_t depth = kMinAutoDepth;
+    while (depth < kMaxAutoDepth && extent / float(1u << (depth + 1)) >= kCellPixels) ++depth;
+    return depth;
+}
+
 bool BlendRegionFinder::EntryInputs::operator==(const EntryInputs& o) const {
     return bounds.lo == o.bounds.lo && bounds.hi == o.bounds.hi && op == o.op && depth == o.depth && radius == o.radius &&
            band == o.band && ids == o.ids && objects == o.objects && transforms == o.transforms;
@@ -384,11 +474,14 @@ BlendRegionFinder::EntryInputs BlendRegionFinder::inputsOf(const FrameData& fram
 void BlendRegionFinder::findEntry(const FrameData& frame, uint32_t e, const gpu::ContributorList& list, float band,
                                   uint32_t depth, BlendRegionStats& s, std::vector<gpu::GpuBlendRegion>& regions,
                                   std::vector<uint32_t>& cells) const {
+    if (depth == kAutoDepth) depth = autoDepth(frame.constants, frame.entryBounds.at(e));
     if (depth > kMaxDepth) throw Error("blend regions: octree depth " + std::to_string(depth) + " is above " +
                                        std::to_string(kMaxDepth));
     if (frame.entryBounds.size() != frame.entries.size()) throw Error("blend regions: entry bounds do not match entries");
     if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL || list.count < 2) return;
     auto start = std::chrono::steady_clock::now();
+    s.depthMin = s.entriesBlending == 0 ? depth : std::min(s.depthMin, depth);
+    s.depthMax = std::max(s.depthMax, depth);
     ++s.entriesBlending;
     EntryInputs in = inputsOf(frame, e, list, band, depth);
     if (e >= cache_.size()) cache_.resize(frame.entries.size());
@@ -480,7 +573,7 @@ void BlendRegionFinder::search(const FrameData& frame, uint32_t e, const gpu::Co
     s.cellsTested += search.tested;
     s.cellsKept += search.kept.size();
     std::vector<MaskedBox> boxes;
-    for (const auto& [lo, hi] : groupCells(search.kept)) {
+    for (const auto& [lo, hi] : groupCells(search.kept, 1u << depth)) {
         Aabb b;
         b.lo = root.lo + search.leafSize * glm::vec3(float(lo.x), float(lo.y), float(lo.z));
         b.hi = root.lo + search.leafSize * glm::vec3(float(hi.x + 1), float(hi.y + 1), float(hi.z + 1));
@@ -506,12 +599,18 @@ void BlendRegionFinder::search(const FrameData& frame, uint32_t e, const gpu::Co
         r.cellDims = dims.x | dims.y << 10 | dims.z << 20;
         r.cellMasks = uint32_t(out.cells.size());
         out.cells.resize(out.cells.size() + (size_t(dims.x) * dims.y * dims.z + 3) / 4, 0u);
+        // List masks to region masks: list position k is region position popcount(below k).
+        uint8_t toRegion[256];
+        for (uint32_t m = 0; m < 256; ++m) {
+            uint32_t mask = 0;
+            for (uint32_t k = 0; k < list.count; ++k)
+                if (m & (1u << k)) mask |= 1u << __builtin_popcount(b.mask & ((1u << k) - 1u));
+            toRegion[m] = uint8_t(mask);
+        }
         for (const CellKey& c : search.kept) {
             glm::uvec3 p(c.x, c.y, c.z);
             if (glm::any(glm::lessThan(p, b.cellLo)) || glm::any(glm::greaterThan(p, b.cellHi))) continue;
-            uint32_t mask = 0;
-            for (uint32_t k = 0; k < list.count; ++k) // list position k is region position popcount(below k)
-                if (c.mask & (1u << k)) mask |= 1u << __builtin_popcount(b.mask & ((1u << k) - 1u));
+            uint32_t mask = toRegion[c.mask & 0xFFu];
             glm::uvec3 q = p - b.cellLo;
             size_t i = (size_t(q.z) * dims.y + q.y) * dims.x + q.x;
             out.cells[r.cellMasks + i / 4] |= mask << (8 * (i % 4));
@@ -545,6 +644,9 @@ std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame,
     BlendRegionStats s;
     std::vector<gpu::GpuBlendRegion> regions;
     for (const BlendRegionStats& w : perWorker) {
+        if (w.entriesBlending == 0) continue;
+        s.depthMin = s.entriesBlending == 0 ? w.depthMin : std::min(s.depthMin, w.depthMin);
+        s.depthMax = std::max(s.depthMax, w.depthMax);
         s.entriesBlending += w.entriesBlending;
         s.cellsTested += w.cellsTested;
         s.cellsKept += w.cellsKept;

@@ -46,8 +46,13 @@ public:
     float max() const { return values_.empty() ? 1.0f : *std::max_element(values_.begin(), values_.end()); }
 
 private:
+    // Window maxima: for spans (sx, sy, sz) of up to kWindow blocks, the maximum over the
+    // window of that span starting at each block, so the usual query (a cell's ball spans 1-3
+    // blocks per axis) is one read; wider ones walk values_. The same answer either way.
+    static constexpr uint32_t kWindow = 3;
     uint32_t n_ = 0, blocks_ = 0;
     std::vector<float> values_;
+    std::vector<float> windows_; // [sz - 1][sy - 1][sx - 1][block z][block y][block x]
 };
 
 // A view of where SDF work happens (the demo's "regions" pass): every pixel whose primary ray
@@ -73,12 +78,21 @@ public:
     // those of the last call reuses its result, so a static scene searches once. Not for
     // concurrent calls on one finder. band: world half-width around the blended
     // surface that the regions must hold (compositionLower: far more than the sphere tracer's
-    // tolerance). depth: octree levels below the padded box (4: cells of 1/16 of it; finer levels
-    // cost 3-5x the CPU time per level and, measured on the bench grid, traced slower: more,
-    // overlapping boxes).
+    // tolerance). depth: octree levels below the padded box (4: cells of 1/16 of it), or
+    // kAutoDepth: per entry, from its size in the image (autoDepth).
     // cells: set to the regions' cell masks (GpuBlendRegion::cellMasks indexes it).
     std::vector<gpu::GpuBlendRegion> find(const FrameData& frame, float band, std::vector<uint32_t>& cells,
-                                          uint32_t depth = kDefaultDepth, BlendRegionStats* stats = nullptr) const;
+                                          uint32_t depth = kAutoDepth, BlendRegionStats* stats = nullptr) const;
+
+    // The octree depth for an entry of padded world box `box` in the frame's image: the finest
+    // level, between kMinAutoDepth and kMaxAutoDepth, whose cells still span kCellPixels pixels
+    // of the box's extent on screen (its projected bounding rectangle, clipped to the image; a
+    // box reaching behind the camera counts as filling it). Why a screen size: finer cells
+    // save sphere-tracing steps in proportion to the rays that cross them, while the search
+    // costs 3-4x more per level whatever the image size (measured on the bench grid at 64
+    // instances, lavapipe: depth 5 over 4 pays at 960x540, about 120 pixels per instance, and
+    // not at 480x270). Every depth gives conservative regions; only the cost changes.
+    static uint32_t autoDepth(const gpu::FrameConstants& fc, const gpu::GpuBox& box);
 
     // One entry's search, with its contributor list (gatherContributors(e)): appends its regions
     // to `regions` and their cell masks to `cells` (cellMasks relocated to it), and adds to the
@@ -111,7 +125,9 @@ public:
     float lipschitz(uint32_t objectIndex) const { return lipschitz_.at(objectIndex); }
     const CpuSdfData& fields() const { return data_; }
 
-    static constexpr uint32_t kDefaultDepth = 4;
+    static constexpr uint32_t kAutoDepth = 0;
+    static constexpr uint32_t kMinAutoDepth = 2, kMaxAutoDepth = 5;
+    static constexpr float kCellPixels = 3.0f;
     // Levels below a brick (9^3 voxels): sub-boxes of 2.25 voxels, so a brick is kept only where
     // the blended surface can come within about L * 2 voxels of it (L: the Lipschitz bound).
     static constexpr uint32_t kBrickLevels = 2;

@@ -182,7 +182,7 @@ FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, cons
     } else if (usesBlendRegions(desc)) {
         if (!regions) throw Error("prepareFrame: the selective scheme needs the blend-region finder");
         frame.regions = regions->find(frame, frame.constants.compositionLower, frame.regionCells,
-                                      BlendRegionFinder::kDefaultDepth, &frame.regionStats);
+                                      desc.regionDepth, &frame.regionStats);
         std::vector<Aabb> boxes;
         for (uint32_t e = 0; e < frame.entries.size(); ++e) {
             if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL) continue; // fields only: not traced

@@ -34,6 +34,7 @@ struct BlendRegionStats {
     uint32_t regions = 0;
     uint64_t cellsTested = 0;
     uint64_t cellsKept = 0;       // finest octree cells in regions
+    uint32_t depthMin = 0, depthMax = 0; // octree depths of the blending entries (0, 0: none)
     double cpuMs = 0.0;
 };
 
@@ -53,6 +54,9 @@ struct FrameDesc {
     BrickUpdate brickUpdate = BrickUpdate::Incremental; // HybridB only
     HybridScheme scheme = HybridScheme::Selective;      // HybridA and HybridB
     bool brickSdfOnly = false; // HybridB: the brick-set SDF alone (its sdf pass), no triangles or composition
+    // HybridA, selective scheme: the blend regions' octree depth, 0 for one per instance from its
+    // size in the image (BlendRegionFinder::autoDepth).
+    uint32_t regionDepth = 0;
     std::optional<Camera> camera; // overrides the scene's camera (the demo's interactive camera)
 };
 

@@ -47,7 +47,8 @@ def check_report(folder, counts, variants):
                 "fps", "wall_ms_avg", "trace_gpu_ms", "brick_update_gpu_ms", "bricks_updated_avg",
                 "mem_sdf_initial_kb", "mem_brick_data_kb", "outside_mae", "inside_psnr_db", "thesis_avg_ms",
                 "exact_pixels", "exact_hit_mismatch", "exact_other_surface", "exact_z_mae", "exact_normal_deg", "exact_mae", "exact_psnr_db",
-                "specks", "speck_surface_pixels", "bricks_slotted_avg", "regions_avg", "region_cpu_ms", "region_pixel_share"]:
+                "specks", "speck_surface_pixels", "bricks_slotted_avg", "regions_avg", "region_cpu_ms", "region_pixel_share",
+                "region_depth_min", "region_depth_max"]:
         check(col in header, "CSV column %s missing" % col)
     keys = {(r["backend"], r["variant"], int(r["instances"]), r["method"]): r for r in rows}
     check(len(keys) == len(rows), "duplicate CSV rows")
@@ -83,6 +84,10 @@ def check_report(folder, counts, variants):
                         check(float(r["frame_ms_avg"]) > 0, "non-positive frame time for " + m)
                         check(float(r["frame_ms_min"]) <= float(r["frame_ms_avg"]) <= float(r["frame_ms_max"]),
                               "min <= avg <= max violated for " + m)
+                        if m == "hybrid-a" and float(r["regions_avg"]) > 0:
+                            # The automatic octree depth stays in its documented range.
+                            check(2 <= int(r["region_depth_min"]) <= int(r["region_depth_max"]) <= 5,
+                                  "hybrid-a region depths %s-%s" % (r["region_depth_min"], r["region_depth_max"]))
             for c in counts:
                 check(os.path.isfile(os.path.join(folder, "masks", "blend_%s_%s_%d.png" % (b, v, c))),
                       "mask PNG missing for %s %s %d" % (b, v, c))

@@ -12,8 +12,10 @@
 
 #include <catch2/catch_test_macros.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
+#include <set>
 
 using namespace meldrt;
 
@@ -88,12 +90,16 @@ TEST_CASE("blend regions hold every point near the blended surface where the ble
     size_t moved = 0, outside = 0, listMismatch = 0, cellListMismatch = 0, quadraticMoved = 0, lseMoved = 0;
     size_t cellContributors = 0, regionContributors = 0; // evaluated per sample: cell lists against region lists
     size_t outsideShrunk = 0; // against regions shrunk by 20 %: shows the check can fail
+    std::set<uint32_t> depthsSeen;
     for (int sc = 0; sc < kScenes; ++sc) {
         Scene s = randomScene(base, rng);
         FrameDesc desc;
         desc.width = desc.height = 8;
         desc.pipeline = PipelineKind::HybridA;
+        desc.regionDepth = 2 + uint32_t(sc % 4); // every depth the automatic choice can make
         FrameData frame = prepareFrame(s, geometry, desc, nullptr, &finder);
+        REQUIRE(frame.regionStats.depthMax <= desc.regionDepth);
+        depthsSeen.insert(frame.regionStats.depthMax);
         const float band = frame.constants.compositionLower;
         CpuTraceScene trace = CpuTraceScene::fromBuffers(geometry, frame.entries, frame.entryBvh, frame.regions, frame.regionCells);
         CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
@@ -152,6 +158,49 @@ TEST_CASE("blend regions hold every point near the blended surface where the ble
     CHECK(listMismatch == 0);
     CHECK(cellListMismatch == 0);
     CHECK(cellContributors < regionContributors); // the cell lists do prune
+    depthsSeen.erase(0u); // scenes where nothing blends
+    CHECK(depthsSeen == std::set<uint32_t>{2u, 3u, 4u, 5u});
+}
+
+TEST_CASE("the automatic region depth follows the instance's size in the image", "[regions]") {
+    Scene s = loadTestScene("scenes/default.json");
+    const GeometryBuffers geometry = buildGeometryBuffers(s.meshes);
+    FrameDesc desc;
+    desc.pipeline = PipelineKind::HybridA;
+    desc.scheme = HybridScheme::Thesis; // padded boxes only, no search
+    auto depths = [&](uint32_t w, uint32_t h) {
+        desc.width = w;
+        desc.height = h;
+        FrameData frame = prepareFrame(s, geometry, desc);
+        std::vector<uint32_t> out;
+        for (uint32_t e = 0; e < frame.entries.size(); ++e)
+            if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL)
+                out.push_back(BlendRegionFinder::autoDepth(frame.constants, frame.entryBounds[e]));
+        return out;
+    };
+    std::vector<uint32_t> tiny = depths(8, 8), small = depths(96, 54), large = depths(960, 540), huge = depths(7680, 4320);
+    REQUIRE(!tiny.empty());
+    for (size_t e = 0; e < tiny.size(); ++e) {
+        CHECK(tiny[e] == BlendRegionFinder::kMinAutoDepth);
+        CHECK(tiny[e] <= small[e]);
+        CHECK(small[e] <= large[e]);
+        CHECK(large[e] <= huge[e]);
+        CHECK(huge[e] == BlendRegionFinder::kMaxAutoDepth);
+    }
+    CHECK(small != large); // the default scene's instances change depth between these sizes
+
+    desc.width = 960;
+    desc.height = 540;
+    FrameData frame = prepareFrame(s, geometry, desc);
+    gpu::FrameConstants fc = frame.constants;
+    gpu::GpuBox around{fc.cameraPosition - 0.5f, 0.0f, fc.cameraPosition + 0.5f, 0.0f}; // holds the camera
+    CHECK(BlendRegionFinder::autoDepth(fc, around) == BlendRegionFinder::kMaxAutoDepth);
+    glm::vec3 behind = fc.cameraPosition - 10.0f * fc.cameraForward;
+    gpu::GpuBox back{behind - 0.5f, 0.0f, behind + 0.5f, 0.0f}; // wholly behind: reaches behind the camera too
+    CHECK(BlendRegionFinder::autoDepth(fc, back) == BlendRegionFinder::kMaxAutoDepth);
+    glm::vec3 aside = fc.cameraPosition + 10.0f * fc.cameraForward + 100.0f * fc.cameraRight;
+    gpu::GpuBox off{aside - 0.5f, 0.0f, aside + 0.5f, 0.0f}; // in front, far outside the image
+    CHECK(BlendRegionFinder::autoDepth(fc, off) == BlendRegionFinder::kMinAutoDepth);
 }
 
 TEST_CASE("Hybrid-B keeps every brick that holds a point near the blended surface where the blend differs from the union",
@@ -252,6 +301,7 @@ TEST_CASE("instances out of each other's reach have no blend regions; close ones
     FrameDesc desc;
     desc.width = desc.height = 8;
     desc.pipeline = PipelineKind::HybridA;
+    desc.regionDepth = 4; // cells of 1/16 of the box (at 8x8 pixels the automatic depth is the coarsest)
     FrameData close = prepareFrame(s, geometry, desc, nullptr, &finder);
     CHECK(close.regions.size() >= 2); // each of the two blending instances has one
     CHECK(close.regionStats.entriesBlending == 2);
@@ -277,6 +327,37 @@ TEST_CASE("instances out of each other's reach have no blend regions; close ones
     CHECK(thesis.regions.empty());
     CHECK((thesis.constants.flags & gpu::FRAME_FLAG_BLEND_REGIONS) == 0);
     CHECK_THROWS(prepareFrame(s, geometry, FrameDesc{8, 8, 0.0f, PipelineKind::HybridA}, nullptr, nullptr));
+}
+
+TEST_CASE("grid Lipschitz blocks: a box's bound is the largest of the blocks it touches, whatever its span", "[regions]") {
+    // Random values: every block has its own bound. A box's answer (a window read for spans of
+    // up to three blocks, a walk past that) must equal the largest single-block answer over the
+    // voxels it covers.
+    const uint32_t n = 64;
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    std::vector<float> values(n * n * n);
+    for (float& v : values) v = 0.05f * u(rng);
+    const GridLipschitzBlocks blocks(values.data(), n);
+    auto voxelCentre = [&](uint32_t g) { return (float(g) + 1.0f) / float(n) - 0.5f; };
+    auto voxelOf = [&](float c) { return uint32_t(std::clamp(std::floor((c + 0.5f) * float(n) - 0.5f), 0.0f, float(n - 2))); };
+    uint32_t mismatches = 0;
+    for (int k = 0; k < 300; ++k) {
+        glm::vec3 lo(u(rng), u(rng), u(rng)), size(u(rng), u(rng), u(rng));
+        lo = lo * 1.2f - 0.6f;
+        size *= k % 2 ? 0.02f : 0.3f; // mostly window reads, or mostly walks
+        glm::vec3 hi = lo + size;
+        float expected = 1.0f;
+        for (uint32_t z = voxelOf(lo.z); z <= voxelOf(hi.z); ++z)
+            for (uint32_t y = voxelOf(lo.y); y <= voxelOf(hi.y); ++y)
+                for (uint32_t x = voxelOf(lo.x); x <= voxelOf(hi.x); ++x) {
+                    glm::vec3 c(voxelCentre(x), voxelCentre(y), voxelCentre(z));
+                    expected = std::max(expected, blocks.over(c, c));
+                }
+        mismatches += blocks.over(lo, hi) == expected ? 0 : 1;
+    }
+    CHECK(mismatches == 0);
+    CHECK(blocks.max() > 1.0f);
 }
 
 TEST_CASE("grid Lipschitz bounds: 1 for a distance, large for a jump, and they hold on a real grid", "[regions]") {
