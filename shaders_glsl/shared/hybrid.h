@@ -122,8 +122,14 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, u
     bool blends = list.count > 1u;
     float tS = s1;
     bool sdfValid = false;
-    if (blends) {
-        BlendRegionCellWalk walk = blendRegionCellWalk(r, inRegion, worldRay, s0, s1);
+    // A region marches no further than the closest hit so far (tMax). A composite whose SDF hit
+    // lies past it lies past it too, or behind this entry's triangle candidate (the composite t
+    // is between the two), which the ray sees directly in this scheme: it cannot win either way,
+    // so the result is the same in any traversal order. The thesis's scheme keeps the whole
+    // segment (its triangles are not seen directly).
+    float cut = inRegion ? min(tMax, s1) : s1;
+    if (blends && s0 <= cut) {
+        BlendRegionCellWalk walk = blendRegionCellWalk(r, inRegion, worldRay, s0, cut);
         float a;
         float b;
         SHARED_DONT_UNROLL for (uint run = 0u; run < 1024u && blendRegionCellRun(walk, a, b); ++run) {
@@ -135,7 +141,7 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, u
             // keeps rounding at a cell face from shaving a surface point off both runs.
             float margin = sphereTraceTolerance(b);
             float a0 = later ? max(s0, a - margin) : a;
-            float b0 = min(s1, b + margin);
+            float b0 = min(cut, b + margin);
             SphereTraceResult m = sphereTraceMarchCells(worldRay, a0, b0, list, fc.blendOperator, fc.blendRadius, false,
                                                         shadow, walk);
             if (m.status != SPHERE_TRACE_HIT) continue;
