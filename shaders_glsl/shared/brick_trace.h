@@ -185,13 +185,18 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
     }
     if (!isActive && !holdsTriangles) return false;
     // As in Hybrid-A, both candidates come from segments that do not depend on tMax (the
-    // closest hit so far differs between backends' traversal orders).
+    // closest hit so far differs between backends' traversal orders). The selective scheme's
+    // root search stops at tMax, as a Hybrid-A region's march does (hybrid.h): a composite with
+    // its root past tMax lies past tMax or behind the triangle candidate, which the ray sees
+    // directly, so it cannot win in any order.
+    bool selective = (fc.flags & FRAME_FLAG_BLEND_BRICKS) != 0u;
     float tS = RAY_TMAX;
-    bool sdfValid = isActive && traceBrickSlot(inst, bo, b, slot, worldRay, t0, t1, shadow, tS);
+    bool sdfValid = isActive && (!selective || t0 <= tMax) &&
+                    traceBrickSlot(inst, bo, b, slot, worldRay, t0, selective ? min(t1, tMax) : t1, shadow, tS);
     if (!sdfValid && !holdsTriangles) return false;
     // Selective scheme: the hybrid triangles are in both ray masks and seen directly, so a brick
     // without a root of its own would only report one of them again: no triangle lookup.
-    if (!sdfValid && (fc.flags & FRAME_FLAG_BLEND_BRICKS) != 0u) return false;
+    if (!sdfValid && selective) return false;
     // The brick reports only results inside itself (below), so without a root of its own it
     // can only report a triangle inside it: look there alone, a much shorter query. A shadow
     // ray judges each triangle by itself, so it too looks inside the brick only.
