@@ -206,6 +206,9 @@ struct Search {
             float l = k.blocks ? k.blocks->over(p - glm::vec3(r), p + glm::vec3(r)) : 1.0f;
             lo[j] = d - l * h;
             hi[j] = d + l * h;
+            // The blend is at most each of its inputs, so deep inside the entry's own solid it
+            // stays below -band whatever the others are: the cell is dropped without them.
+            if (j == 0 && hi[0] < -band) return 0;
             unionLo = std::min(unionLo, lo[j]);
             unionHi = std::min(unionHi, hi[j]);
         }
