@@ -226,10 +226,8 @@ private:
             slotted.push_back(double(s.bricksSlotted));
             regions.push_back(double(s.regions.regions));
             regionMs.push_back(s.regions.cpuMs + s.regionBlasMs);
-            if (s.regions.entriesBlending > 0 && s.bricksTotal == 0) {
-                res.regionDepthMin = res.regionDepthMin == 0 ? s.regions.depthMin : std::min(res.regionDepthMin, s.regions.depthMin);
-                res.regionDepthMax = std::max(res.regionDepthMax, s.regions.depthMax);
-            }
+            // Hybrid-B's brick test has no octree depth: its range stays empty.
+            BlendRegionStats::widenDepths(res.regionDepthMin, res.regionDepthMax, s.regions.depthMin, s.regions.depthMax);
             res.bricksTotal = s.bricksTotal;
         }
         res.frames = o_.frames;

@@ -483,8 +483,7 @@ void BlendRegionFinder::findEntry(const FrameData& frame, uint32_t e, const gpu:
     if (frame.entryBounds.size() != frame.entries.size()) throw Error("blend regions: entry bounds do not match entries");
     if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL || list.count < 2) return;
     auto start = std::chrono::steady_clock::now();
-    s.depthMin = s.entriesBlending == 0 ? depth : std::min(s.depthMin, depth);
-    s.depthMax = std::max(s.depthMax, depth);
+    BlendRegionStats::widenDepths(s.depthMin, s.depthMax, depth, depth);
     ++s.entriesBlending;
     EntryInputs in = inputsOf(frame, e, list, band, depth);
     if (e >= cache_.size()) cache_.resize(frame.entries.size());
@@ -647,9 +646,7 @@ std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame,
     BlendRegionStats s;
     std::vector<gpu::GpuBlendRegion> regions;
     for (const BlendRegionStats& w : perWorker) {
-        if (w.entriesBlending == 0) continue;
-        s.depthMin = s.entriesBlending == 0 ? w.depthMin : std::min(s.depthMin, w.depthMin);
-        s.depthMax = std::max(s.depthMax, w.depthMax);
+        BlendRegionStats::widenDepths(s.depthMin, s.depthMax, w.depthMin, w.depthMax);
         s.entriesBlending += w.entriesBlending;
         s.cellsTested += w.cellsTested;
         s.cellsKept += w.cellsKept;

@@ -8,6 +8,7 @@
 #include "scene/scene.h"
 #include "shared/gpu_types.h"
 
+#include <algorithm>
 #include <optional>
 #include <vector>
 
@@ -35,6 +36,13 @@ struct BlendRegionStats {
     uint64_t cellsTested = 0;
     uint64_t cellsKept = 0;       // finest octree cells in regions
     uint32_t depthMin = 0, depthMax = 0; // octree depths of the blending entries (0, 0: none)
+
+    // Widens the depth range [min, max] by [lo, hi]; (0, 0) is an empty range either way.
+    static void widenDepths(uint32_t& min, uint32_t& max, uint32_t lo, uint32_t hi) {
+        if (hi == 0) return;
+        min = max == 0 ? lo : std::min(min, lo);
+        max = std::max(max, hi);
+    }
     double cpuMs = 0.0;
 };
 
