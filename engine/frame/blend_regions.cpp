@@ -540,9 +540,8 @@ void BlendRegionFinder::findBricks(const FrameData& frame, uint32_t e, const gpu
             result.bricksOut[b] = search.boxMayBlend(inst.worldFromObject, inst.scale, brickBoxes[b].lo, brickBoxes[b].hi, levels) ? 1 : 0;
             s.cellsKept += result.bricksOut[b];
             if (!result.bricksOut[b]) continue;
-            // The update samples the brick's texels and a ring one voxel (1/9 of the brick) out.
-            glm::vec3 ring = (brickBoxes[b].hi - brickBoxes[b].lo) / float(gpu::BRICK_VOXELS);
-            glm::vec3 lo = brickBoxes[b].lo - ring, size = brickBoxes[b].hi - brickBoxes[b].lo + 2.0f * ring;
+            // The update samples the brick's texels, which span its box.
+            glm::vec3 lo = brickBoxes[b].lo, size = brickBoxes[b].hi - brickBoxes[b].lo;
             glm::vec3 c = glm::vec3(inst.worldFromObject * glm::vec4(lo + 0.5f * size, 1.0f));
             uint32_t mask = search.mayBlend(c, 0.5f * glm::length(size) * inst.scale);
             if (mask != 0) result.bricksMasks[b] = uint8_t(mask);

@@ -110,7 +110,7 @@ public:
     // static scenes test once. The scheduler calls it entry by entry, so that a scene over the
     // slot budget stops at the first instance past it.
     // masks: set per brick to the contributors (bit k: list entry k) that can change the blend
-    // anywhere on the brick's texels and their one-voxel ring; the others are exact no-ops
+    // anywhere on the brick's texels; the others are exact no-ops
     // there, so the update may leave them out. All bits for a dropped brick.
     void findBricks(const FrameData& frame, uint32_t entry, const gpu::ContributorList& list, float band,
                     const std::vector<Aabb>& brickBoxes, uint32_t levels, BlendRegionStats& stats,

@@ -242,18 +242,16 @@ void runBrickWorkCpu(const gpu::FrameConstants& fc, const BrickPlan& plan, CpuBr
     data.slots = plan.slotTable;
     data.words.resize(size_t(plan.slotCount) * gpu::BRICK_SLOT_WORDS, 0u);
     data.active.resize(plan.slotCount, 0u);
-    std::vector<int> ring(gpu::BRICK_RING_POINTS);
+    std::vector<int> texels(gpu::BRICK_TEXELS);
     for (const gpu::GpuBrickWork& w : plan.work) {
         float invVoxel = 1.0f / gpu::fetchBrickObject(gpu::fetchInstance(w.entry).objectIndex).voxelSize;
-        for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i)
-            ring[i] = gpu::brickQuantize(gpu::brickUpdateDistance(fc, w, gpu::brickRingPoint(i)) * invVoxel);
-        for (uint32_t i = 0; i < gpu::BRICK_SLOT_WORDS; ++i)
-            data.words[size_t(w.slot) * gpu::BRICK_SLOT_WORDS + i] = gpu::brickPackPair(ring[2 * i], ring[2 * i + 1]);
         bool anyNegative = false, anyNonNegative = false;
-        for (uint32_t z = 0; z < gpu::BRICK_TEXELS_PER_AXIS; ++z)
-            for (uint32_t y = 0; y < gpu::BRICK_TEXELS_PER_AXIS; ++y)
-                for (uint32_t x = 0; x < gpu::BRICK_TEXELS_PER_AXIS; ++x)
-                    (ring[gpu::brickRingIndex(glm::ivec3(x + 1, y + 1, z + 1))] < 0 ? anyNegative : anyNonNegative) = true;
+        for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i) {
+            texels[i] = gpu::brickQuantize(gpu::brickUpdateDistance(fc, w, gpu::brickTexelLocal(i)) * invVoxel);
+            (texels[i] < 0 ? anyNegative : anyNonNegative) = true;
+        }
+        for (uint32_t i = 0; i < gpu::BRICK_SLOT_WORDS; ++i)
+            data.words[size_t(w.slot) * gpu::BRICK_SLOT_WORDS + i] = gpu::brickPackTexels(texels[4 * i], texels[4 * i + 1], texels[4 * i + 2], texels[4 * i + 3]);
         data.active[w.slot] = ((anyNegative && anyNonNegative) ? gpu::BRICK_ACTIVE_BIT : 0u) |
                               (w.count << gpu::BRICK_CONTRIBUTOR_SHIFT);
     }

@@ -35,7 +35,7 @@ struct FrameStats {
 struct BrickSnapshot {
     const BrickSetData* set = nullptr; // owned by the renderer
     std::vector<uint32_t> slots;       // slot table of the last Hybrid-B frame (may hold a tail past it)
-    std::vector<uint32_t> words;       // every slot's words (16-bit ring distances)
+    std::vector<uint32_t> words;       // every slot's words (8-bit texel distances)
     std::vector<uint32_t> active;      // every slot's active word
 };
 

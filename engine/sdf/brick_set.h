@@ -47,7 +47,7 @@ std::vector<float> brickOwnValues(const BrickSetData& set, uint32_t objectIndex,
 struct CpuBrickData {
     const BrickSetData* set = nullptr;
     std::vector<uint32_t> slots;     // slot table (entry offsets in GpuInstance::brickSlotOffset)
-    std::vector<uint32_t> words;     // BRICK_SLOT_WORDS per slot (16-bit ring distances)
+    std::vector<uint32_t> words;     // BRICK_SLOT_WORDS per slot (8-bit texel distances)
     std::vector<uint32_t> active;    // per slot
 
     class Bind {

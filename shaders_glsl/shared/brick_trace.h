@@ -7,8 +7,8 @@
 // Storage. Bricks are per object (GpuBrick, object space, shared by its instances); the values
 // are per (instance, brick) through one indirection, the slot table: entry e's brick b reads
 // slot fetchBrickSlot(inst.brickSlotOffset + b - firstBrick). A slot holds BRICK_SLOT_WORDS
-// words, the 16-bit distances (voxel units) of its texels and their one-texel ring (gpu_types.h),
-// and one active word. A normal is computed at the hit, from the ring's central differences.
+// words, the 8-bit distances (voxel units) of its texels (gpu_types.h), and one active word.
+// Normals are computed at the hit (brickSurface).
 // Thesis scheme: bricks that no other instance reaches share their object's "base" slot (the
 // unblended field). Selective scheme: only bricks of the blend regions have a slot at all (see
 // engine/frame/brick_schedule.h).
@@ -222,10 +222,7 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
     float triInfluence = 0.0f;
     // Texels computed from the instance alone: the blend cannot have moved this surface.
     bool blends = (activeWord >> BRICK_CONTRIBUTOR_SHIFT) > 1u;
-    if (sdfValid) {
-        vec3 p = worldRay.origin + tS * worldRay.direction;
-        sdf.normal = brickNormal(inst, bo, b, slot, vec3(inst.objectFromWorld * vec4(p, 1.0f)));
-    }
+    // The candidate's normal is left zero: a HybridHit keeps no normal (brickSurface shades).
     if (blends && (sdfValid || (shadow && triValid))) {
         ContributorList contributors = haveList ? list : gatherContributors(entry);
         // The influence at the root (k = 0) and, for shadow rays, at the triangle (k = 1): one
@@ -320,9 +317,10 @@ SHARED_INLINE bool intersectBrickEntry(IN(FrameConstants) fc, uint entry, IN(Ray
     return intersectBrickEntryList(fc, entry, worldRay, tMin, tMax, shadow, tHit, best, list);
 }
 
-// Shaded surface of a Hybrid-B result: the brick normals (geometric: the trilinear gradient;
-// shading: the interpolated stored normals) and the blended colour at the SDF hit,
-// mixed with the triangle's by alpha as in hybridSurface.
+// Shaded surface of a Hybrid-B result at the SDF hit: the geometric normal is the trilinear
+// gradient of the brick (the surface the ray hit), the shading normal and colour are the blended
+// field's there (as Hybrid-A shades), mixed with the triangle's by alpha as in hybridSurface.
+// The field is evaluated once here for the colour anyway, so its normal costs no brick reads.
 // tri and list (the entry's contributors): as for hybridSurface.
 SHARED_INLINE SurfacePoint brickSurface(IN(FrameConstants) fc, IN(Ray) ray, uint entry, IN(HybridHit) h,
                                         IN(SurfacePoint) tri, IN(ContributorList) list) {
@@ -334,11 +332,13 @@ SHARED_INLINE SurfacePoint brickSurface(IN(FrameConstants) fc, IN(Ray) ray, uint
     uint slot = brickSlotOf(inst, bo, h.brick);
     vec3 pObject = vec3(inst.objectFromWorld * vec4(s.position, 1.0f));
     s.geometricNormal = brickGradient(inst, bo, b, slot, pObject);
-    s.shadingNormal = brickNormal(inst, bo, b, slot, pObject);
-    // Across a sharp edge the interpolated normals can turn away from the viewer (dark dots
-    // along silhouettes); the field's own gradient cannot.
+    FieldSample field = evalBlendedField(s.position, list, fc.blendOperator, fc.blendRadius, false);
+    s.shadingNormal = field.normal;
+    // Where the brick's surface and the field's differ in direction (sharp edges, thin parts),
+    // the field's normal can turn away from the viewer (dark dots along silhouettes); the
+    // brick's own gradient cannot.
     if (dot(s.shadingNormal, ray.direction) > 0.0f) s.shadingNormal = s.geometricNormal;
-    s.albedo = evalBlendedField(s.position, list, fc.blendOperator, fc.blendRadius, false).color;
+    s.albedo = field.color;
     if (!hybridMixesTriangle(h)) {
         s.position = ray.origin + h.t * ray.direction;
         return s;

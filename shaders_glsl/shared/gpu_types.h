@@ -108,17 +108,17 @@ struct GpuInstance {
 SHARED_CONST uint BRICK_VOXELS = 9u;
 SHARED_CONST uint BRICK_TEXELS_PER_AXIS = 10u;
 SHARED_CONST uint BRICK_TEXELS = 1000u;
-// A slot stores the blended distance on the brick's texels plus a one-texel ring around them
-// (12^3 points, so a normal is a central difference on both sides of a brick face), as 16-bit
-// signed fixed point in voxel units, two per word: BRICK_SLOT_WORDS words, 3456 bytes a slot.
-// Normals are not stored; the trace takes them from these distances at its hit. Distances are
-// clamped to +-BRICK_DISTANCE_RANGE voxels (steps of 1/2048 voxel): only voxels whose corners
-// change sign, and their neighbours, are ever read for a root or a normal, and the field moves
-// by at most about sqrt(3) voxels per voxel, so the clamp never reaches them.
-SHARED_CONST uint BRICK_RING_PER_AXIS = 12u;
-SHARED_CONST uint BRICK_RING_POINTS = 1728u;
-SHARED_CONST uint BRICK_SLOT_WORDS = 864u;
-SHARED_CONST float BRICK_DISTANCE_RANGE = 16.0f;
+// A slot stores the blended distance on the brick's 10^3 texels as 8-bit signed fixed point in
+// voxel units, four per word: BRICK_SLOT_WORDS words, 1000 bytes a slot. Normals are not stored:
+// the trace takes the geometric normal from the trilinear gradient of the hit voxel's corners and
+// shades with the blended field's own normal there (brick_trace.h). Distances are clamped to
+// +-BRICK_DISTANCE_RANGE voxels, in steps of 1/31.75 voxel. Only the corners of a voxel that
+// changes sign are read for a root or a normal, and those lie within sqrt(3) L voxels of 0 for a
+// field of Lipschitz constant L (1 for an exact distance; the bench's Suzanne grid reaches 1.83):
+// the clamp keeps every sign and leaves those corners exact up to the step.
+SHARED_CONST uint BRICK_SLOT_WORDS = 250u;
+SHARED_CONST float BRICK_DISTANCE_RANGE = 4.0f;
+SHARED_CONST int BRICK_DISTANCE_STEPS = 127; // quantized values are -127..127
 SHARED_CONST uint BRICK_FLAG_TRIANGLES = 1u; // some triangle of the object's mesh overlaps the brick
 SHARED_CONST uint BRICK_MAX_CONTRIBUTORS = MAX_BLEND_CONTRIBUTORS;
 

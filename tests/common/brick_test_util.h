@@ -31,12 +31,12 @@ inline BrickPlan runCpuBrickFrame(const Scene& scene, const SdfSceneData& fields
     return plan;
 }
 
-// The 16-bit ring distances (in steps) that slot `slot` of a slot-word array stores.
-inline std::vector<int> slotRing(const std::vector<uint32_t>& words, uint32_t slot) {
-    std::vector<int> ring(gpu::BRICK_RING_POINTS);
-    for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i)
-        ring[i] = gpu::brickWordHalf(words[size_t(slot) * gpu::BRICK_SLOT_WORDS + i / 2], i & 1u);
-    return ring;
+// The 8-bit texel distances (in steps) that slot `slot` of a slot-word array stores.
+inline std::vector<int> slotTexels(const std::vector<uint32_t>& words, uint32_t slot) {
+    std::vector<int> texels(gpu::BRICK_TEXELS);
+    for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i)
+        texels[i] = gpu::brickWordTexel(words[size_t(slot) * gpu::BRICK_SLOT_WORDS + i / 4], i & 3u);
+    return texels;
 }
 
 } // namespace meldrt::test

@@ -80,9 +80,9 @@ TEST_CASE("the GPU brick update equals the C++ update on every stored distance",
             if (seen[slot]) continue;
             seen[slot] = true;
             ++checkedSlots;
-            std::vector<int> g = slotRing(gpuState.words, slot), c = slotRing(cpu.words, slot);
+            std::vector<int> g = slotTexels(gpuState.words, slot), c = slotTexels(cpu.words, slot);
             bool ambiguous = false;
-            for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i) {
+            for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i) {
                 worstValue = std::max(worstValue, std::abs(g[i] - c[i]));
                 ambiguous = ambiguous || std::abs(c[i]) <= 1;
             }
@@ -91,7 +91,7 @@ TEST_CASE("the GPU brick update equals the C++ update on every stored distance",
         }
         INFO(toString(backend) << " " << toString(mode) << " " << toString(scheme) << ": " << checkedSlots
                                << " slots, " << noSlot << " bricks without one, worst difference " << worstValue
-                               << " 16-bit steps");
+                               << " 8-bit steps");
         CHECK(checkedSlots > (scheme == HybridScheme::Thesis ? 500u : 200u));
         CHECK((noSlot > 0) == (scheme == HybridScheme::Selective));
         CHECK(worstValue <= 1); // float rounding may differ by an ulp, so a value by one step
@@ -132,15 +132,15 @@ TEST_CASE("incremental brick updates on the GPU equal full ones; static frames r
             if (e.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
             uint32_t count = a.set->objects[e.objectIndex].brickCount;
             for (uint32_t k = 0; k < count; ++k, ++compared) {
-                std::vector<int> ta = slotRing(a.words, a.slots[offset + k]);
-                std::vector<int> tb = slotRing(b.words, b.slots[offset + k]);
-                for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i) worst = std::max(worst, std::abs(ta[i] - tb[i]));
+                std::vector<int> ta = slotTexels(a.words, a.slots[offset + k]);
+                std::vector<int> tb = slotTexels(b.words, b.slots[offset + k]);
+                for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i) worst = std::max(worst, std::abs(ta[i] - tb[i]));
                 CHECK((a.active[a.slots[offset + k]] & gpu::BRICK_ACTIVE_BIT) ==
                       (b.active[b.slots[offset + k]] & gpu::BRICK_ACTIVE_BIT));
             }
             offset += count;
         }
-        INFO("worst difference " << worst << " 16-bit steps over " << compared << " bricks");
+        INFO("worst difference " << worst << " 8-bit steps over " << compared << " bricks");
         CHECK(compared > 1000);
         CHECK(worst <= 1);
         CompareTolerance tol;

@@ -9,6 +9,20 @@
 #include "sdf/sdf_cache.h"
 #include "shared/brick_layout.h"
 
+#include <stdexcept>
+
+// brick_trace.h's composite needs the backend's triangle lookup; the gradient tested here never
+// reaches it.
+namespace meldrt::gpu {
+namespace {
+bool backendHybridTriangle(const Ray&, float, float, TriangleHit&) {
+    throw std::logic_error("backendHybridTriangle: not available in the brick unit tests");
+}
+} // namespace
+} // namespace meldrt::gpu
+
+#include "shared/brick_trace.h"
+
 #include "../common/brick_test_util.h"
 
 #include <catch2/catch_test_macros.hpp>
@@ -26,16 +40,11 @@ Scene loadTestScene(const char* relative) { return loadScene(std::string(MELDRT_
 
 SdfSceneData coarseFields(const Scene& scene) { return buildSdfSceneData(scene, {true, false}, defaultSdfCacheDir()); }
 
-// The value a (procedural entry, brick) reads after a frame: its slot's 16-bit ring distances.
+// The value a (procedural entry, brick) reads after a frame: its slot's 8-bit texel distances.
 struct BrickValues {
-    std::vector<int> ring; // BRICK_RING_POINTS quantized distances (voxel units / step)
+    std::vector<int> texels; // BRICK_TEXELS quantized distances (voxel units / step)
     uint32_t active;
 };
-
-int ringAtTexel(const std::vector<int>& ring, uint32_t t) {
-    uint32_t x = t % 10, y = (t / 10) % 10, z = t / 100;
-    return ring[gpu::brickRingIndex(glm::ivec3(x + 1, y + 1, z + 1))];
-}
 
 // Runs Hybrid-B frames at the given times with one scheduler, evaluating every work item on the
 // CPU, and returns per (scene instance, object brick) the values read after the last frame,
@@ -66,7 +75,7 @@ FrameRun runFrames(const Scene& scene, const SdfSceneData& fields, const BrickSe
             for (uint32_t b = 0; b < bo.brickCount; ++b) {
                 uint32_t slot = plan.slotTable[inst.brickSlotOffset + b];
                 BrickValues v;
-                v.ring = test::slotRing(data.words, slot);
+                v.texels = test::slotTexels(data.words, slot);
                 v.active = data.active[slot];
                 run.values[{frame.entryInstance[e], b}] = v;
             }
@@ -161,13 +170,13 @@ TEST_CASE("incremental brick updates equal a full update after animated frames",
     for (const auto& [key, f] : full.values) {
         const BrickValues& inc = incremental.values.at(key);
         // Base slots reach the value through another instance's transform, a few ulps apart:
-        // at most one 16-bit step.
-        for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i) worst = std::max(worst, std::abs(f.ring[i] - inc.ring[i]));
+        // at most one 8-bit step.
+        for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i) worst = std::max(worst, std::abs(f.texels[i] - inc.texels[i]));
         if (f.active != inc.active && activeMismatch < 5)
             UNSCOPED_INFO("instance " << key.first << " brick " << key.second << " active " << f.active << " vs " << inc.active);
         activeMismatch += f.active != inc.active;
     }
-    INFO("worst difference in 16-bit steps " << worst);
+    INFO("worst difference in 8-bit steps " << worst);
     CHECK(worst <= 1);
     CHECK(activeMismatch == 0);
     // Full refreshes every brick every frame; incremental far fewer, and none on the repeated time.
@@ -198,7 +207,7 @@ TEST_CASE("the active word says whether a brick's texels change sign", "[bricks]
     uint32_t active = 0;
     for (const auto& [key, v] : run.values) {
         bool neg = false, nonNeg = false;
-        for (uint32_t t = 0; t < gpu::BRICK_TEXELS; ++t) (ringAtTexel(v.ring, t) < 0 ? neg : nonNeg) = true;
+        for (uint32_t t = 0; t < gpu::BRICK_TEXELS; ++t) (v.texels[t] < 0 ? neg : nonNeg) = true;
         REQUIRE(((v.active & gpu::BRICK_ACTIVE_BIT) != 0) == (neg && nonNeg));
         REQUIRE((v.active >> gpu::BRICK_CONTRIBUTOR_SHIFT) >= 1u);
         active += (v.active & gpu::BRICK_ACTIVE_BIT) != 0;
@@ -254,31 +263,37 @@ TEST_CASE("selective brick storage shrinks with the blend regions, and stays exa
     CHECK(compared == ref.ownSlots);
 }
 
-TEST_CASE("slot words hold 16-bit voxel distances: round to the nearest step, clamp, keep the sign", "[bricks]") {
-    const float step = gpu::BRICK_DISTANCE_RANGE / 32767.0f;
+TEST_CASE("slot words hold 8-bit voxel distances: round to the nearest step, clamp, keep the sign", "[bricks]") {
+    const float step = gpu::BRICK_DISTANCE_RANGE / float(gpu::BRICK_DISTANCE_STEPS);
     std::mt19937 rng(7);
     std::uniform_real_distribution<float> u(-1.5f * gpu::BRICK_DISTANCE_RANGE, 1.5f * gpu::BRICK_DISTANCE_RANGE);
     for (int i = 0; i < 100000; ++i) {
-        float a = u(rng), b = i % 3 == 0 ? -a * 1e-4f : u(rng);
-        int qa = gpu::brickQuantize(a), qb = gpu::brickQuantize(b);
-        uint32_t word = gpu::brickPackPair(qa, qb);
-        REQUIRE(gpu::brickWordHalf(word, 0) == qa);
-        REQUIRE(gpu::brickWordHalf(word, 1) == qb);
-        for (float v : {a, b}) {
-            float c = std::clamp(v, -gpu::BRICK_DISTANCE_RANGE, gpu::BRICK_DISTANCE_RANGE);
-            float back = gpu::brickDequantize(gpu::brickQuantize(v));
-            REQUIRE(std::abs(back - c) <= 0.5f * step + 4e-6f); // + float rounding at 16 voxels
+        float v[4];
+        int q[4];
+        for (int k = 0; k < 4; ++k) {
+            v[k] = i % 3 == 0 && k > 0 ? -v[0] * 1e-3f : u(rng); // some values within a step of 0
+            q[k] = gpu::brickQuantize(v[k]);
+            REQUIRE(q[k] >= -gpu::BRICK_DISTANCE_STEPS);
+            REQUIRE(q[k] <= gpu::BRICK_DISTANCE_STEPS);
+        }
+        uint32_t word = gpu::brickPackTexels(q[0], q[1], q[2], q[3]);
+        for (int k = 0; k < 4; ++k) {
+            REQUIRE(gpu::brickWordTexel(word, uint32_t(k)) == q[k]);
+            float c = std::clamp(v[k], -gpu::BRICK_DISTANCE_RANGE, gpu::BRICK_DISTANCE_RANGE);
+            float back = gpu::brickDequantize(q[k]);
+            REQUIRE(std::abs(back - c) <= 0.5f * step * 1.0001f);
             // A stored value is negative exactly when the distance is below half a step.
-            if (v < -0.5f * step * 1.0001f) REQUIRE(back < 0.0f);
-            if (v >= 0.0f) REQUIRE(back >= 0.0f);
+            if (v[k] < -0.5f * step * 1.0001f) REQUIRE(back < 0.0f);
+            if (v[k] >= 0.0f) REQUIRE(back >= 0.0f);
         }
     }
-    CHECK(gpu::brickQuantize(1e30f) == 32767);
-    CHECK(gpu::brickQuantize(-1e30f) == -32767);
-    CHECK(gpu::brickDequantize(gpu::brickWordHalf(gpu::brickPackPair(-32767, 32767), 0)) == -gpu::BRICK_DISTANCE_RANGE);
+    CHECK(gpu::brickQuantize(1e30f) == gpu::BRICK_DISTANCE_STEPS);
+    CHECK(gpu::brickQuantize(-1e30f) == -gpu::BRICK_DISTANCE_STEPS);
+    CHECK(gpu::brickDequantize(gpu::brickWordTexel(gpu::brickPackTexels(-127, 127, 0, -1), 0)) == -gpu::BRICK_DISTANCE_RANGE);
+    CHECK(gpu::brickWordTexel(gpu::brickPackTexels(-127, 127, 0, -1), 3) == -1);
 }
 
-TEST_CASE("the trace's brick normals are the central differences of the stored distances", "[bricks]") {
+TEST_CASE("the trace's brick gradient and corner reads follow the stored distances", "[bricks]") {
     // One brick of a sphere of radius 0.3 (object units), voxel 1/64, straddling its surface.
     const float voxel = 1.0f / 64.0f, radius = 0.3f;
     gpu::GpuBrickObject bo{};
@@ -290,10 +305,10 @@ TEST_CASE("the trace's brick normals are the central differences of the stored d
     inst.worldFromObject = glm::mat4(1.0f);
     inst.objectFromWorld = glm::mat4(1.0f);
     inst.scale = 1.0f;
-    std::vector<int> ring(gpu::BRICK_RING_POINTS);
-    for (uint32_t i = 0; i < gpu::BRICK_RING_POINTS; ++i) {
-        glm::vec3 p = b.lo + voxel * glm::vec3(gpu::brickRingPoint(i) - glm::ivec3(1));
-        ring[i] = gpu::brickQuantize((glm::length(p) - radius) / voxel);
+    std::vector<int> texels(gpu::BRICK_TEXELS);
+    for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i) {
+        glm::vec3 p = b.lo + voxel * glm::vec3(gpu::brickTexelLocal(i));
+        texels[i] = gpu::brickQuantize((glm::length(p) - radius) / voxel);
     }
     BrickSetData set; // the reads below touch only the slot words
     CpuBrickData data;
@@ -301,7 +316,7 @@ TEST_CASE("the trace's brick normals are the central differences of the stored d
     const uint32_t slot = 1; // not slot 0, so the slot offset is exercised
     data.words.assign(size_t(2) * gpu::BRICK_SLOT_WORDS, 0u);
     for (uint32_t i = 0; i < gpu::BRICK_SLOT_WORDS; ++i)
-        data.words[slot * gpu::BRICK_SLOT_WORDS + i] = gpu::brickPackPair(ring[2 * i], ring[2 * i + 1]);
+        data.words[slot * gpu::BRICK_SLOT_WORDS + i] = gpu::brickPackTexels(texels[4 * i], texels[4 * i + 1], texels[4 * i + 2], texels[4 * i + 3]);
     CpuBrickData::Bind bind(data);
     float worstDeg = 0.0f, worstDistance = 0.0f;
     std::mt19937 rng(3);
@@ -311,7 +326,7 @@ TEST_CASE("the trace's brick normals are the central differences of the stored d
         glm::vec3 dir = glm::normalize(glm::vec3(1.0f, (u(rng) - 0.5f) * 0.1f, (u(rng) - 0.5f) * 0.1f));
         glm::vec3 p = dir * radius;
         if (glm::any(glm::lessThan(p, b.lo)) || glm::any(glm::greaterThan(p, b.hi))) continue;
-        glm::vec3 n = gpu::brickNormal(inst, bo, b, slot, p);
+        glm::vec3 n = gpu::brickGradient(inst, bo, b, slot, p);
         worstDeg = std::max(worstDeg, glm::degrees(std::acos(std::clamp(glm::dot(n, dir), -1.0f, 1.0f))));
         glm::uvec3 cell = glm::uvec3(glm::clamp(glm::ivec3(glm::floor((p - b.lo) / voxel)), glm::ivec3(0), glm::ivec3(8)));
         for (uint32_t k = 0; k < 8; ++k) {
@@ -321,6 +336,9 @@ TEST_CASE("the trace's brick normals are the central differences of the stored d
         }
     }
     INFO("worst normal error " << worstDeg << " deg, worst corner distance error " << worstDistance << " voxels");
-    CHECK(worstDeg < 0.5f);
-    CHECK(worstDistance <= 0.5f * gpu::BRICK_DISTANCE_RANGE / 32767.0f * 1.01f);
+    // The trilinear interpolant's gradient bends within a voxel by about voxel / radius (here
+    // 1/19 rad) on a curved surface, and 8-bit corners add up to a step (1/32 voxel) per
+    // difference: 2.1 degrees unquantized, 3.2 stored. A wrong corner order is off by tens.
+    CHECK(worstDeg < 4.0f);
+    CHECK(worstDistance <= 0.5f * gpu::BRICK_DISTANCE_RANGE / float(gpu::BRICK_DISTANCE_STEPS) * 1.01f);
 }
