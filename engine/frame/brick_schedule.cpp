@@ -238,6 +238,24 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     return plan;
 }
 
+uint32_t brickSurfaceBox(const std::vector<int>& texels) {
+    glm::uvec3 lo(gpu::BRICK_VOXELS), hi(0u);
+    for (uint32_t z = 0; z < gpu::BRICK_VOXELS; ++z)
+        for (uint32_t y = 0; y < gpu::BRICK_VOXELS; ++y)
+            for (uint32_t x = 0; x < gpu::BRICK_VOXELS; ++x) {
+                int qmin = texels[gpu::brickTexelIndex(0, x, y, z)], qmax = qmin;
+                for (uint32_t k = 1; k < 8; ++k) {
+                    int q = texels[gpu::brickTexelIndex(0, x + (k & 1u), y + ((k >> 1) & 1u), z + (k >> 2))];
+                    qmin = std::min(qmin, q);
+                    qmax = std::max(qmax, q);
+                }
+                if (!gpu::brickVoxelHoldsZero(qmin, qmax)) continue;
+                lo = glm::min(lo, glm::uvec3(x, y, z));
+                hi = glm::max(hi, glm::uvec3(x, y, z));
+            }
+    return lo.x > hi.x ? gpu::BRICK_BOX_EMPTY : gpu::brickPackBox(lo, hi);
+}
+
 void runBrickWorkCpu(const gpu::FrameConstants& fc, const BrickPlan& plan, CpuBrickData& data) {
     data.slots = plan.slotTable;
     data.words.resize(size_t(plan.slotCount) * gpu::BRICK_SLOT_WORDS, 0u);
@@ -250,8 +268,10 @@ void runBrickWorkCpu(const gpu::FrameConstants& fc, const BrickPlan& plan, CpuBr
             texels[i] = gpu::brickQuantize(gpu::brickUpdateDistance(fc, w, gpu::brickTexelLocal(i)) * invVoxel);
             (texels[i] < 0 ? anyNegative : anyNonNegative) = true;
         }
-        for (uint32_t i = 0; i < gpu::BRICK_SLOT_WORDS; ++i)
-            data.words[size_t(w.slot) * gpu::BRICK_SLOT_WORDS + i] = gpu::brickPackTexels(texels[4 * i], texels[4 * i + 1], texels[4 * i + 2], texels[4 * i + 3]);
+        uint32_t* slotWords = &data.words[size_t(w.slot) * gpu::BRICK_SLOT_WORDS];
+        for (uint32_t i = 0; i < gpu::BRICK_TEXEL_WORDS; ++i)
+            slotWords[i] = gpu::brickPackTexels(texels[4 * i], texels[4 * i + 1], texels[4 * i + 2], texels[4 * i + 3]);
+        slotWords[gpu::BRICK_BOX_WORD] = brickSurfaceBox(texels);
         data.active[w.slot] = ((anyNegative && anyNonNegative) ? gpu::BRICK_ACTIVE_BIT : 0u) |
                               (w.count << gpu::BRICK_CONTRIBUTOR_SHIFT);
     }

@@ -82,6 +82,10 @@ private:
     float blendRadius_ = -1.0f;
 };
 
+// The surface box word of a slot (BRICK_BOX_WORD) from its BRICK_TEXELS quantized texels, as the
+// update pass computes it.
+uint32_t brickSurfaceBox(const std::vector<int>& texels);
+
 // The update pass on the CPU: runs every work item with the shared per-texel function and
 // writes slot words and active words into `data` (grown to plan.slotCount). Needs the frame's
 // instances and SDF data bound (CpuSdfScene::Bind or equivalent) besides `data`'s brick set.

@@ -58,6 +58,24 @@ SHARED_INLINE int brickWordTexel(uint word, uint k) {
     return int(word << (24u - 8u * k)) >> 24;
 }
 
+// Whether a voxel whose corners' quantized values span [qmin, qmax] can hold a root: the trace's
+// test (traceBrickSlot) on the same values, since a step (1/31.75 voxel) is far above
+// VOXEL_CUBIC_ZERO_EPS.
+SHARED_INLINE bool brickVoxelHoldsZero(int qmin, int qmax) {
+    return qmin <= 0 && qmax >= 0;
+}
+
+// Surface box of a slot: the smallest box of voxels (inclusive voxel indices 0..8 per axis) that
+// holds every voxel where brickVoxelHoldsZero, 4 bits per bound; BRICK_BOX_EMPTY if none does.
+SHARED_INLINE uint brickPackBox(IN(uvec3) lo, IN(uvec3) hi) {
+    return lo.x | (lo.y << 4u) | (lo.z << 8u) | (hi.x << 12u) | (hi.y << 16u) | (hi.z << 20u);
+}
+
+SHARED_INLINE void brickUnpackBox(uint word, OUT(uvec3) lo, OUT(uvec3) hi) {
+    lo = uvec3(word & 15u, (word >> 4u) & 15u, (word >> 8u) & 15u);
+    hi = uvec3((word >> 12u) & 15u, (word >> 16u) & 15u, (word >> 20u) & 15u);
+}
+
 // Texel `local` (0..9 per axis) of texel i of a slot (brickTexelIndex order).
 SHARED_INLINE uvec3 brickTexelLocal(uint i) {
     return uvec3(i % BRICK_TEXELS_PER_AXIS, (i / BRICK_TEXELS_PER_AXIS) % BRICK_TEXELS_PER_AXIS,

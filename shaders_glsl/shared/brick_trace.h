@@ -7,7 +7,8 @@
 // Storage. Bricks are per object (GpuBrick, object space, shared by its instances); the values
 // are per (instance, brick) through one indirection, the slot table: entry e's brick b reads
 // slot fetchBrickSlot(inst.brickSlotOffset + b - firstBrick). A slot holds BRICK_SLOT_WORDS
-// words, the 8-bit distances (voxel units) of its texels (gpu_types.h), and one active word.
+// words, the 8-bit distances (voxel units) of its texels and the box of its voxels that can hold
+// a root (gpu_types.h), and one active word.
 // Normals are computed at the hit (brickSurface).
 // Thesis scheme: bricks that no other instance reaches share their object's "base" slot (the
 // unblended field). Selective scheme: only bricks of the blend regions have a slot at all (see
@@ -51,6 +52,23 @@ SHARED_INLINE uint brickSlotOf(IN(GpuInstance) inst, IN(GpuBrickObject) bo, uint
     return fetchBrickSlot(inst.brickSlotOffset + brick - bo.firstBrick);
 }
 
+// Clips [tIn, tOut] to the part of the ray o + t d inside the box [lo, hi] (brick-voxel space);
+// false if none is left.
+SHARED_INLINE bool clipToVoxelBox(IN(vec3) o, IN(vec3) d, IN(vec3) lo, IN(vec3) hi, INOUT(float) tIn,
+                                  INOUT(float) tOut) {
+    vec3 invDir = bvhSafeInverse(d);
+    vec3 ta = (lo - o) * invDir;
+    vec3 tb = (hi - o) * invDir;
+    vec3 tNear = min(ta, tb);
+    vec3 tFar = max(ta, tb);
+    bvhParallelSlab(d.x, o.x, lo.x, hi.x, tNear.x, tFar.x);
+    bvhParallelSlab(d.y, o.y, lo.y, hi.y, tNear.y, tFar.y);
+    bvhParallelSlab(d.z, o.z, lo.z, hi.z, tNear.z, tFar.z);
+    tIn = max(max(tNear.x, tNear.y), max(tNear.z, tIn));
+    tOut = min(min(tFar.x, tFar.y), min(tFar.z, tOut));
+    return tIn <= tOut;
+}
+
 // The ray in brick-voxel space ([0, 9]^3 is the brick), not renormalised, so its t is the world
 // ray's t; and the segment of [tMin, tMax] inside the brick.
 SHARED_INLINE bool brickSegment(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(GpuBrick) b, IN(Ray) worldRay,
@@ -59,17 +77,9 @@ SHARED_INLINE bool brickSegment(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(
     float invVoxel = 1.0f / bo.voxelSize;
     o = (objectRay.origin - b.lo) * invVoxel;
     d = objectRay.direction * invVoxel;
-    vec3 invDir = bvhSafeInverse(d);
-    vec3 ta = (vec3(0.0f) - o) * invDir;
-    vec3 tb = (vec3(float(BRICK_VOXELS)) - o) * invDir;
-    vec3 tNear = min(ta, tb);
-    vec3 tFar = max(ta, tb);
-    bvhParallelSlab(d.x, o.x, 0.0f, float(BRICK_VOXELS), tNear.x, tFar.x);
-    bvhParallelSlab(d.y, o.y, 0.0f, float(BRICK_VOXELS), tNear.y, tFar.y);
-    bvhParallelSlab(d.z, o.z, 0.0f, float(BRICK_VOXELS), tNear.z, tFar.z);
-    tIn = max(max(tNear.x, tNear.y), max(tNear.z, tMin));
-    tOut = min(min(tFar.x, tFar.y), min(tFar.z, tMax));
-    return tIn <= tOut;
+    tIn = tMin;
+    tOut = tMax;
+    return clipToVoxelBox(o, d, vec3(0.0f), vec3(float(BRICK_VOXELS)), tIn, tOut);
 }
 
 // First surface point of a slot's trilinear field along the ray on [tMin, tMax] (world t).
@@ -83,10 +93,20 @@ SHARED_INLINE bool traceBrickSlot(IN(GpuInstance) inst, IN(GpuBrickObject) bo, I
     float tIn;
     float tOut;
     if (!brickSegment(inst, bo, b, worldRay, tMin, tMax, o, d, tIn, tOut)) return false;
+    // Only voxels of the surface box can hold a root (the update pass applies the per-voxel test
+    // below to the same stored values): clip the walk to it, or skip the brick.
+    uint boxWord = fetchBrickWord(slot * BRICK_SLOT_WORDS + BRICK_BOX_WORD);
+    if (boxWord == BRICK_BOX_EMPTY) return false;
+    uvec3 boxLo;
+    uvec3 boxHi;
+    brickUnpackBox(boxWord, boxLo, boxHi);
+    if (!clipToVoxelBox(o, d, vec3(boxLo), vec3(boxHi + uvec3(1u)), tIn, tOut)) return false;
     vec3 invDir = bvhSafeInverse(d);
-    // DDA over the voxels, starting in the one holding the entry point.
+    ivec3 cellLo = ivec3(boxLo);
+    ivec3 cellHi = ivec3(boxHi);
+    // DDA over the box's voxels, starting in the one holding the entry point.
     vec3 pIn = o + tIn * d;
-    ivec3 cell = clamp(ivec3(floor(pIn)), ivec3(0), ivec3(int(BRICK_VOXELS) - 1));
+    ivec3 cell = clamp(ivec3(floor(pIn)), cellLo, cellHi);
     ivec3 stepDir = ivec3(d.x > 0.0f ? 1 : -1, d.y > 0.0f ? 1 : -1, d.z > 0.0f ? 1 : -1);
     vec3 tDelta = abs(invDir);
     vec3 nextBoundary = vec3(cell) + max(vec3(stepDir), vec3(0.0f));
@@ -127,7 +147,7 @@ SHARED_INLINE bool traceBrickSlot(IN(GpuInstance) inst, IN(GpuBrickObject) bo, I
             cell.z += stepDir.z;
             tNext.z += tDelta.z;
         }
-        if (any(lessThan(cell, ivec3(0))) || any(greaterThanEqual(cell, ivec3(int(BRICK_VOXELS))))) break;
+        if (any(lessThan(cell, cellLo)) || any(greaterThan(cell, cellHi))) break;
         tCell = tCellOut;
     }
     return false;

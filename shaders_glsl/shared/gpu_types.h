@@ -109,14 +109,19 @@ SHARED_CONST uint BRICK_VOXELS = 9u;
 SHARED_CONST uint BRICK_TEXELS_PER_AXIS = 10u;
 SHARED_CONST uint BRICK_TEXELS = 1000u;
 // A slot stores the blended distance on the brick's 10^3 texels as 8-bit signed fixed point in
-// voxel units, four per word: BRICK_SLOT_WORDS words, 1000 bytes a slot. Normals are not stored:
+// voxel units, four per word (BRICK_TEXEL_WORDS words), then one word with the box of the voxels
+// that can hold a root (BRICK_BOX_WORD): BRICK_SLOT_WORDS words, 1004 bytes a slot. Normals are not stored:
 // the trace takes the geometric normal from the trilinear gradient of the hit voxel's corners and
 // shades with the blended field's own normal there (brick_trace.h). Distances are clamped to
 // +-BRICK_DISTANCE_RANGE voxels, in steps of 1/31.75 voxel. Only the corners of a voxel that
 // changes sign are read for a root or a normal, and those lie within sqrt(3) L voxels of 0 for a
 // field of Lipschitz constant L (1 for an exact distance; the bench's Suzanne grid reaches 1.83):
 // the clamp keeps every sign and leaves those corners exact up to the step.
-SHARED_CONST uint BRICK_SLOT_WORDS = 250u;
+SHARED_CONST uint BRICK_TEXEL_WORDS = 250u;
+SHARED_CONST uint BRICK_BOX_WORD = 250u; // word of a slot holding brickPackBox of its surface voxels
+SHARED_CONST uint BRICK_SLOT_WORDS = 251u;
+// The box word of a slot with no voxel whose corners straddle zero (brickVoxelHoldsZero).
+SHARED_CONST uint BRICK_BOX_EMPTY = 0xFFFFFFFFu;
 SHARED_CONST float BRICK_DISTANCE_RANGE = 4.0f;
 SHARED_CONST int BRICK_DISTANCE_STEPS = 127; // quantized values are -127..127
 SHARED_CONST uint BRICK_FLAG_TRIANGLES = 1u; // some triangle of the object's mesh overlaps the brick

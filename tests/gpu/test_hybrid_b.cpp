@@ -69,7 +69,7 @@ TEST_CASE("the GPU brick update equals the C++ update on every stored distance",
         REQUIRE(gpuState.slots.size() >= plan.slotTable.size());
         for (size_t i = 0; i < plan.slotTable.size(); ++i) REQUIRE(gpuState.slots[i] == plan.slotTable[i]);
         int worstValue = 0;
-        uint32_t activeMismatch = 0, nearZero = 0, checkedSlots = 0;
+        uint32_t activeMismatch = 0, boxMismatch = 0, nearZero = 0, checkedSlots = 0;
         std::vector<bool> seen(plan.slotCount, false);
         uint32_t noSlot = 0; // selective: bricks outside the blend regions
         for (uint32_t slot : plan.slotTable) {
@@ -88,6 +88,9 @@ TEST_CASE("the GPU brick update equals the C++ update on every stored distance",
             }
             // A sign may flip between GPU and CPU only for a texel within rounding of zero.
             if (gpuState.active[slot] != cpu.active[slot]) ++(ambiguous ? nearZero : activeMismatch);
+            // So may the surface box, which the same values decide.
+            size_t box = size_t(slot) * gpu::BRICK_SLOT_WORDS + gpu::BRICK_BOX_WORD;
+            if (gpuState.words[box] != cpu.words[box]) ++(ambiguous ? nearZero : boxMismatch);
         }
         INFO(toString(backend) << " " << toString(mode) << " " << toString(scheme) << ": " << checkedSlots
                                << " slots, " << noSlot << " bricks without one, worst difference " << worstValue
@@ -96,7 +99,8 @@ TEST_CASE("the GPU brick update equals the C++ update on every stored distance",
         CHECK((noSlot > 0) == (scheme == HybridScheme::Selective));
         CHECK(worstValue <= 1); // float rounding may differ by an ulp, so a value by one step
         CHECK(activeMismatch == 0);
-        CHECK(nearZero <= 2);
+        CHECK(boxMismatch == 0);
+        CHECK(nearZero <= 4);
     }
 }
 

@@ -342,3 +342,66 @@ TEST_CASE("the trace's brick gradient and corner reads follow the stored distanc
     CHECK(worstDeg < 4.0f);
     CHECK(worstDistance <= 0.5f * gpu::BRICK_DISTANCE_RANGE / float(gpu::BRICK_DISTANCE_STEPS) * 1.01f);
 }
+
+TEST_CASE("the surface box skips only voxels without a root: the trace finds the same hits", "[bricks]") {
+    // Bricks of random spheres through a 9^3-voxel brick at the origin; each ray is traced with the
+    // slot's surface box and again with a box of the whole brick.
+    const float voxel = 1.0f / 64.0f;
+    gpu::GpuBrickObject bo{};
+    bo.voxelSize = voxel;
+    bo.ddaMaxSteps = uint32_t(gpu::BRICK_DDA_MAX_STEPS);
+    gpu::GpuBrick b{};
+    b.lo = glm::vec3(0.0f);
+    b.hi = glm::vec3(voxel * float(gpu::BRICK_VOXELS));
+    gpu::GpuInstance inst{};
+    inst.worldFromObject = glm::mat4(1.0f);
+    inst.objectFromWorld = glm::mat4(1.0f);
+    inst.scale = 1.0f;
+    BrickSetData set;
+    CpuBrickData data;
+    data.set = &set;
+    data.words.assign(size_t(2) * gpu::BRICK_SLOT_WORDS, 0u);
+    CpuBrickData::Bind bind(data);
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    const glm::vec3 centre = 0.5f * (b.lo + b.hi);
+    uint32_t hits = 0, rays = 0, clipped = 0, empty = 0, mismatches = 0;
+    for (int field = 0; field < 200; ++field) {
+        glm::vec3 c = centre + voxel * 12.0f * (glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
+        float r = voxel * (3.0f + 8.0f * u(rng));
+        std::vector<int> texels(gpu::BRICK_TEXELS);
+        for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i)
+            texels[i] = gpu::brickQuantize((glm::length(b.lo + voxel * glm::vec3(gpu::brickTexelLocal(i)) - c) - r) / voxel);
+        for (uint32_t i = 0; i < gpu::BRICK_TEXEL_WORDS; ++i)
+            data.words[i] = data.words[gpu::BRICK_SLOT_WORDS + i] =
+                gpu::brickPackTexels(texels[4 * i], texels[4 * i + 1], texels[4 * i + 2], texels[4 * i + 3]);
+        uint32_t box = brickSurfaceBox(texels);
+        data.words[gpu::BRICK_BOX_WORD] = box;                                                       // slot 0: its box
+        data.words[gpu::BRICK_SLOT_WORDS + gpu::BRICK_BOX_WORD] = gpu::brickPackBox(glm::uvec3(0), glm::uvec3(8)); // slot 1: all
+        empty += box == gpu::BRICK_BOX_EMPTY;
+        clipped += box != gpu::BRICK_BOX_EMPTY && box != gpu::brickPackBox(glm::uvec3(0), glm::uvec3(8));
+        for (int k = 0; k < 100; ++k) {
+            glm::vec3 target = b.lo + (b.hi - b.lo) * glm::vec3(u(rng), u(rng), u(rng));
+            glm::vec3 dir = glm::normalize(glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
+            gpu::Ray ray;
+            ray.origin = target - dir * (voxel * 20.0f);
+            ray.direction = dir;
+            for (bool entering : {false, true}) {
+                float tBox = 0.0f, tAll = 0.0f;
+                bool hitBox = gpu::traceBrickSlot(inst, bo, b, 0, ray, 0.0f, 1.0f, entering, tBox);
+                bool hitAll = gpu::traceBrickSlot(inst, bo, b, 1, ray, 0.0f, 1.0f, entering, tAll);
+                ++rays;
+                hits += hitAll;
+                if (hitBox != hitAll || (hitAll && std::abs(tBox - tAll) > 1e-6f)) {
+                    if (mismatches < 5) UNSCOPED_INFO("field " << field << " ray " << k << ": " << hitBox << " " << tBox << " vs " << hitAll << " " << tAll);
+                    ++mismatches;
+                }
+            }
+        }
+    }
+    INFO(rays << " rays, " << hits << " hits; boxes: " << clipped << " smaller than the brick, " << empty << " empty of 200");
+    CHECK(mismatches == 0);
+    CHECK(hits > rays / 10);
+    CHECK(clipped > 50);
+    CHECK(empty > 0);
+}
