@@ -226,35 +226,39 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
     float tOut;
     if (!brickSegment(inst, bo, b, worldRay, tMin, RAY_TMAX, o, d, tIn, tOut)) return false;
     float slack = 1e-5f * max(1.0f, abs(tOut));
-    // One call site: each call of the triangle lookup is a whole inlined BVH walk.
     bool local = !sdfValid || shadow;
     float triFrom = local ? max(t0, tIn - slack) : t0;
-    float triTo = local ? min(t1, tOut + slack) : t1;
-    TriangleHit tri;
-    bool triValid = backendHybridTriangle(worldRay, triFrom, triTo, tri);
-    if (!sdfValid && !triValid) return false;
     Candidate sdf;
     sdf.valid = sdfValid;
     sdf.t = tS;
+    // The candidate's normal is left zero: a HybridHit keeps no normal (brickSurface shades).
     sdf.normal = vec3(0.0f);
     sdf.color = vec3(0.0f);
     float influence = 0.0f;
     float triInfluence = 0.0f;
     // Texels computed from the instance alone: the blend cannot have moved this surface.
     bool blends = (activeWord >> BRICK_CONTRIBUTOR_SHIFT) > 1u;
-    // The candidate's normal is left zero: a HybridHit keeps no normal (brickSurface shades).
-    if (blends && (sdfValid || (shadow && triValid))) {
-        ContributorList contributors = haveList ? list : gatherContributors(entry);
-        // The influence at the root (k = 0) and, for shadow rays, at the triangle (k = 1): one
-        // call site of the blended field.
-        SHARED_DONT_UNROLL for (uint k = 0u; k < (shadow ? 2u : 1u); ++k) {
-            if (!(k == 0u ? sdfValid : triValid)) continue;
-            vec3 p = worldRay.origin + (k == 0u ? tS : tri.t) * worldRay.direction;
-            float inf = blendInfluence(evalBlendedField(p, contributors, fc.blendOperator, fc.blendRadius, false));
-            if (k == 0u) influence = inf;
-            else triInfluence = inf;
+    ContributorList contributors = list;
+    if (blends && !haveList && (sdfValid || shadow)) contributors = gatherContributors(entry);
+    TriangleHit tri;
+    bool triValid = false;
+    // k = 0: the influence at the root; k = 1: the triangle lookup, then for shadow rays the
+    // influence at the triangle. One call site each of the blended field and the lookup (each
+    // call of the lookup is a whole inlined BVH walk). With the root's gate fully open, a primary
+    // ray's lookup stops a little past root + compositionUpper (hybridTriangleReach).
+    SHARED_DONT_UNROLL for (uint k = 0u; k < 2u; ++k) {
+        if (k == 1u) {
+            float triTo = local ? min(t1, tOut + slack) : hybridTriangleReach(fc, tS, influence, t1);
+            triValid = backendHybridTriangle(worldRay, triFrom, triTo, tri);
+            if (!shadow) break;
         }
+        if (!blends || !(k == 0u ? sdfValid : triValid)) continue;
+        vec3 p = worldRay.origin + (k == 0u ? tS : tri.t) * worldRay.direction;
+        float inf = blendInfluence(evalBlendedField(p, contributors, fc.blendOperator, fc.blendRadius, false));
+        if (k == 0u) influence = inf;
+        else triInfluence = inf;
     }
+    if (!sdfValid && !triValid) return false;
     if (shadow) {
         bool sdfCounts = sdfValid && shadowSdfCounts(influence, fc.compositionLower);
         bool triCounts = triValid && shadowTriangleCounts(triInfluence, fc.compositionLower, fc.compositionUpper);

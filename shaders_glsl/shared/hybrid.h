@@ -78,6 +78,16 @@ SHARED_INLINE void setHybridHit(IN(Composite) c, float tS, bool triValid, IN(Tri
     }
 }
 
+// How far along a primary ray the triangle candidate must be looked for, given its SDF hit tS with
+// blend influence `influence` on an entry segment ending at t1. With the gate fully open
+// (compositionGate = 1) a triangle more than compositionUpper past tS gives alpha = 1, the SDF
+// copied exactly, just as no triangle does; so the lookup may stop a little past tS + upper (the
+// margin keeps float rounding of the distance from reaching the ramp). Otherwise: all of t1.
+SHARED_INLINE float hybridTriangleReach(IN(FrameConstants) fc, float tS, float influence, float t1) {
+    if (compositionGate(influence, fc.compositionLower) < 1.0f) return t1;
+    return min(t1, tS + fc.compositionUpper * 1.001f + 1e-5f * abs(tS));
+}
+
 // On a hit, list is the entry's contributors (gatherContributors(entry)), for the shading.
 // shadow: the ray is a shadow ray (any hit), which sees the composed surface as composition.h's
 // shadowSdfCounts / shadowTriangleCounts decide, point by point; h then only holds t.
@@ -152,8 +162,6 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, u
         }
     }
     if (inRegion && !sdfValid) return false;
-    TriangleHit tri;
-    bool triValid = backendHybridTriangle(worldRay, t0, t1, tri);
     Candidate sdf;
     sdf.valid = sdfValid;
     sdf.t = tS;
@@ -161,9 +169,19 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, u
     sdf.color = vec3(0.0f);
     float influence = 0.0f;
     float triInfluence = 0.0f;
-    // The blend at the SDF hit (k = 0) and, for shadow rays, at the triangle (k = 1): one call
-    // site of the field, since shaders inline every call.
-    SHARED_DONT_UNROLL for (uint k = 0u; k < (shadow ? 2u : 1u); ++k) {
+    TriangleHit tri;
+    bool triValid = false;
+    // k = 0: the blend at the SDF hit; k = 1: the triangle lookup, then for shadow rays the blend
+    // at the triangle. One call site each of the field and the lookup, since shaders inline every
+    // call. The lookup comes second so that a primary ray whose SDF hit has the gate fully open
+    // looks no further than compositionUpper past it (hybridTriangleReach): a nearer triangle
+    // decides the composite, a farther one cannot change it.
+    SHARED_DONT_UNROLL for (uint k = 0u; k < 2u; ++k) {
+        if (k == 1u) {
+            float reach = !shadow && sdfValid ? hybridTriangleReach(fc, tS, influence, t1) : t1;
+            triValid = backendHybridTriangle(worldRay, t0, reach, tri);
+            if (!shadow) break;
+        }
         if (!(k == 0u ? sdfValid : (triValid && blends))) continue;
         vec3 p = worldRay.origin + (k == 0u ? tS : tri.t) * worldRay.direction;
         FieldSample s = evalBlendedField(p, list, fc.blendOperator, fc.blendRadius, false);
