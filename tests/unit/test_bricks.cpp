@@ -28,6 +28,7 @@ bool backendHybridTriangle(const Ray&, float, float, TriangleHit&) {
 #include <catch2/catch_test_macros.hpp>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <map>
 #include <random>
@@ -404,4 +405,58 @@ TEST_CASE("the surface box skips only voxels without a root: the trace finds the
     CHECK(hits > rays / 10);
     CHECK(clipped > 50);
     CHECK(empty > 0);
+}
+
+TEST_CASE("hybrid triangle reach: a triangle past it cannot change the composite", "[composition]") {
+    // hybridTriangleReach (hybrid.h) bounds the primary-ray triangle lookup of both hybrids. The
+    // composite of the SDF hit with the nearest triangle on the whole segment must equal its
+    // composite with the nearest triangle up to the reach (or with none), bit for bit.
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    auto candidate = [&](float t) {
+        gpu::Candidate c;
+        c.valid = true;
+        c.t = t;
+        c.normal = glm::normalize(glm::vec3(u(rng), u(rng), u(rng)) + 0.1f);
+        c.color = glm::vec3(u(rng), u(rng), u(rng));
+        return c;
+    };
+    uint32_t cut = 0, mismatches = 0;
+    for (int i = 0; i < 200000; ++i) {
+        gpu::FrameConstants fc{};
+        fc.compositionLower = 0.001f + 0.05f * u(rng);
+        fc.compositionUpper = fc.compositionLower * (1.5f + 4.0f * u(rng));
+        float tS = 0.1f + 100.0f * u(rng);
+        float pick = u(rng);
+        float influence = pick < 0.3f ? 2.0f * fc.compositionLower * u(rng) : pick < 0.4f ? fc.compositionLower
+                                                                                          : fc.compositionLower * (1.0f + u(rng));
+        float t1 = tS + fc.compositionUpper * 10.0f * u(rng);
+        float reach = gpu::hybridTriangleReach(fc, tS, influence, t1);
+        REQUIRE(reach <= t1);
+        REQUIRE(reach >= std::min(t1, tS + fc.compositionUpper));
+        gpu::Candidate sdf = candidate(tS);
+        gpu::Candidate nearest{}, nearestReached{};
+        // Up to three triangles on [0, t1], half of them behind the SDF hit, some just past
+        // tS + upper.
+        int count = int(u(rng) * 4.0f);
+        for (int k = 0; k < count; ++k) {
+            float t = k == 0 && u(rng) < 0.5f ? std::min(t1, tS + fc.compositionUpper * (1.0f + 0.002f * u(rng))) 
+                      : u(rng) < 0.5f ? t1 * u(rng) : tS + (t1 - tS) * u(rng);
+            gpu::Candidate c = candidate(t);
+            if (!nearest.valid || t < nearest.t) nearest = c;
+            if (t <= reach && (!nearestReached.valid || t < nearestReached.t)) nearestReached = c;
+        }
+        if (nearest.valid && !(nearest.t <= reach)) ++cut;
+        gpu::Composite a = gpu::composeHit(nearest, sdf, influence, fc.compositionLower, fc.compositionUpper);
+        gpu::Composite b = gpu::composeHit(nearestReached, sdf, influence, fc.compositionLower, fc.compositionUpper);
+        bool same = a.valid == b.valid && std::bit_cast<uint32_t>(a.t) == std::bit_cast<uint32_t>(b.t) &&
+                    std::bit_cast<uint32_t>(a.source) == std::bit_cast<uint32_t>(b.source) && a.normal == b.normal &&
+                    a.color == b.color;
+        if (!same && mismatches < 5)
+            UNSCOPED_INFO("case " << i << ": tS " << tS << " influence " << influence << " nearest " << nearest.t << " reach " << reach);
+        mismatches += !same;
+    }
+    INFO(cut << " cases lost their nearest triangle to the reach");
+    CHECK(mismatches == 0);
+    CHECK(cut > 10000);
 }
