@@ -78,8 +78,8 @@ SHARED_INLINE void setHybridHit(IN(Composite) c, float tS, bool triValid, IN(Tri
     }
 }
 
-// How far along a primary ray the triangle candidate must be looked for, given its SDF hit tS with
-// blend influence `influence` on an entry segment ending at t1. With the gate fully open
+// How far along a primary ray Hybrid-B's bricks must look for the triangle candidate, given its
+// SDF hit tS with blend influence `influence` on an entry segment ending at t1. With the gate fully open
 // (compositionGate = 1) a triangle more than compositionUpper past tS gives alpha = 1, the SDF
 // copied exactly, just as no triangle does; so the lookup may stop a little past tS + upper (the
 // margin keeps float rounding of the distance from reaching the ramp). Otherwise: all of t1.
@@ -162,6 +162,10 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, u
         }
     }
     if (inRegion && !sdfValid) return false;
+    // The whole segment: bounding it with hybridTriangleReach, as Hybrid-B does, needs the
+    // influence before the lookup, and that order measured slower here with shadows on lavapipe.
+    TriangleHit tri;
+    bool triValid = backendHybridTriangle(worldRay, t0, t1, tri);
     Candidate sdf;
     sdf.valid = sdfValid;
     sdf.t = tS;
@@ -169,19 +173,9 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, u
     sdf.color = vec3(0.0f);
     float influence = 0.0f;
     float triInfluence = 0.0f;
-    TriangleHit tri;
-    bool triValid = false;
-    // k = 0: the blend at the SDF hit; k = 1: the triangle lookup, then for shadow rays the blend
-    // at the triangle. One call site each of the field and the lookup, since shaders inline every
-    // call. The lookup comes second so that a primary ray whose SDF hit has the gate fully open
-    // looks no further than compositionUpper past it (hybridTriangleReach): a nearer triangle
-    // decides the composite, a farther one cannot change it.
-    SHARED_DONT_UNROLL for (uint k = 0u; k < 2u; ++k) {
-        if (k == 1u) {
-            float reach = !shadow && sdfValid ? hybridTriangleReach(fc, tS, influence, t1) : t1;
-            triValid = backendHybridTriangle(worldRay, t0, reach, tri);
-            if (!shadow) break;
-        }
+    // The blend at the SDF hit (k = 0) and, for shadow rays, at the triangle (k = 1): one call
+    // site of the field, since shaders inline every call.
+    SHARED_DONT_UNROLL for (uint k = 0u; k < (shadow ? 2u : 1u); ++k) {
         if (!(k == 0u ? sdfValid : (triValid && blends))) continue;
         vec3 p = worldRay.origin + (k == 0u ? tS : tri.t) * worldRay.direction;
         FieldSample s = evalBlendedField(p, list, fc.blendOperator, fc.blendRadius, false);
