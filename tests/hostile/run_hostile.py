@@ -150,12 +150,16 @@ def cases():
     c.append(Case("device budget hit by Hybrid-B slots, thesis scheme", render(os.path.join(SRC, "scenes/default.json"), "--pipeline",
                                                                  "hybrid-b", "--scheme", "thesis", *SIZE), {2},
                   "(brick slots|resources: allocating) .*device-memory budget", 800,
-                  env={"MELDRT_DEVICE_MEMORY_LIMIT_MB": "12"}, absent=[out]))
-    # The selective scheme slots only blend-region bricks (3456 bytes a slot): 8 MiB holds them, 6 MiB does not.
-    c.append(Case("device budget hit by Hybrid-B slots, selective scheme", render(os.path.join(SRC, "scenes/default.json"),
+                  env={"MELDRT_DEVICE_MEMORY_LIMIT_MB": "6"}, absent=[out]))
+    # The selective scheme slots only blend-region bricks (1004 bytes a slot): the default scene's
+    # fit whatever budget its triangles fit, so 36 blending monkeys: 12 MiB holds them, 8 MiB does not.
+    crowd = json.load(open(default))
+    crowd["models"]["suzanne"] = os.path.join(SRC, "scenes/assets/suzanne.glb")
+    crowd["instances"] = [{"object": "monkey", "position": [0.8 * (i % 6) - 2.0, -0.09, 0.8 * (i // 6) - 2.0]} for i in range(36)]
+    c.append(Case("device budget hit by Hybrid-B slots, selective scheme", render(write("crowd.json", json.dumps(crowd)),
                                                                  "--pipeline", "hybrid-b", *SIZE), {2},
                   "(brick slots|resources: allocating) .*device-memory budget", 800,
-                  env={"MELDRT_DEVICE_MEMORY_LIMIT_MB": "6"}, absent=[out]))
+                  env={"MELDRT_DEVICE_MEMORY_LIMIT_MB": "8"}, absent=[out]))
     c.append(Case("host limit of 1 MiB", render(default, "--pipeline", "hybrid-a", *SIZE), {2}, "SDF grids.*host-memory limit", 400,
                   env={"MELDRT_HOST_MEMORY_LIMIT_MB": "1"}))
     c.append(Case("bad host-limit variable", render(scene("hostbad", [{"object": "b"}]), *SIZE), {2},
