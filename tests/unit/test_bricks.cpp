@@ -316,8 +316,9 @@ TEST_CASE("the trace's brick gradient and corner reads follow the stored distanc
     data.set = &set;
     const uint32_t slot = 1; // not slot 0, so the slot offset is exercised
     data.words.assign(size_t(2) * gpu::BRICK_SLOT_WORDS, 0u);
-    for (uint32_t i = 0; i < gpu::BRICK_SLOT_WORDS; ++i)
+    for (uint32_t i = 0; i < gpu::BRICK_TEXEL_WORDS; ++i)
         data.words[slot * gpu::BRICK_SLOT_WORDS + i] = gpu::brickPackTexels(texels[4 * i], texels[4 * i + 1], texels[4 * i + 2], texels[4 * i + 3]);
+    data.words[slot * gpu::BRICK_SLOT_WORDS + gpu::BRICK_BOX_WORD] = brickSurfaceBox(texels);
     CpuBrickData::Bind bind(data);
     float worstDeg = 0.0f, worstDistance = 0.0f;
     std::mt19937 rng(3);
