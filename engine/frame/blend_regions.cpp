@@ -89,9 +89,12 @@ GridLipschitzBlocks::GridLipschitzBlocks(const float* v, uint32_t n) : n_(n) {
 float GridLipschitzBlocks::over(const glm::vec3& lo, const glm::vec3& hi) const {
     if (n_ < 2) return 1.0f;
     // Voxel g spans centres g .. g + 1, i.e. object coordinates -0.5 + (g + 0.5) / n onwards.
+    // floor, clamped to 0 .. n - 2: truncation equals the floor on the positive side, which is
+    // all the clamp leaves (floor is a library call on baseline x86-64, and this runs per cell
+    // and contributor). NaN goes to 0.
     auto voxel = [&](float c) {
-        float g = std::floor((c + 0.5f) * float(n_) - 0.5f);
-        return uint32_t(std::clamp(g, 0.0f, float(n_ - 2)));
+        float g = (c + 0.5f) * float(n_) - 0.5f;
+        return g >= float(n_ - 2) ? n_ - 2 : g > 0.0f ? uint32_t(g) : 0u;
     };
     glm::uvec3 a(voxel(lo.x), voxel(lo.y), voxel(lo.z)), b(voxel(hi.x), voxel(hi.y), voxel(hi.z));
     a /= kBlockVoxels;
@@ -188,7 +191,7 @@ struct Search {
     // or all of them. The others are exact no-ops over that cell, so over this one too: the
     // blend over the active ones is the blend, and their union the union (a no-op is never the
     // strict minimum). Leaving them out changes no answer and saves their samples.
-    uint32_t mayBlend(const glm::vec3& c, float h, uint32_t active = ~0u) {
+    [[gnu::flatten]] uint32_t mayBlend(const glm::vec3& c, float h, uint32_t active = ~0u) {
         ++tested;
         if (!(radius > 0.0f)) return 0; // both operators are the hard minimum
         const auto& ks = *contributors;
@@ -324,7 +327,12 @@ std::vector<std::pair<CellKey, CellKey>> groupCells(const std::vector<CellKey>& 
                 for (int dx = -1; dx <= (dz < 0 || dy < 0 ? 1 : -1); ++dx) {
                     CellKey n{uint32_t(int(cells[i].x) + dx), uint32_t(int(cells[i].y) + dy), uint32_t(int(cells[i].z) + dz),
                               cells[i].mask};
-                    if (uint32_t j = lookup(n)) parent[find(i)] = find(j - 1);
+                    if (uint32_t j = lookup(n)) {
+                        // The lower index becomes the root: each root is its group's first
+                        // cell, and chains stay short.
+                        uint32_t a = find(i), b = find(j - 1);
+                        parent[std::max(a, b)] = std::min(a, b);
+                    }
                 }
     std::vector<int32_t> boxOf(cells.size(), -1); // per root
     std::vector<std::pair<CellKey, CellKey>> out;

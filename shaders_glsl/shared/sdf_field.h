@@ -34,9 +34,11 @@ SHARED_INLINE float sampleGridInside(uint offset, uint n, IN(vec3) q) {
     if (n == 1u) return fetchGridValue(offset);
     // Voxel coordinates: centre i (at -0.5 + (i + 0.5) / n) maps to g = i.
     vec3 g = clamp((q + 0.5f) * float(n) - 0.5f, vec3(0.0f), vec3(float(n - 1u)));
-    uint x = min(uint(floor(g.x)), n - 2u);
-    uint y = min(uint(floor(g.y)), n - 2u);
-    uint z = min(uint(floor(g.z)), n - 2u);
+    // g >= 0 after the clamp, where truncation is the floor (which baseline x86-64 C++ calls
+    // out of line: this runs at every sample of the CPU forms too).
+    uint x = min(uint(g.x), n - 2u);
+    uint y = min(uint(g.y), n - 2u);
+    uint z = min(uint(g.z), n - 2u);
     vec3 f = g - vec3(float(x), float(y), float(z));
     // Straight-line reads: this runs at every sphere-tracing step, and a loop of reads here cost
     // run time without making llvmpipe's compile measurably shorter.
