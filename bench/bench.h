@@ -132,6 +132,7 @@ struct BenchReport {
     std::vector<DeviceLine> devices;
     std::vector<RunResult> results;
     std::vector<std::string> notes;
+    std::string hostCpu; // bench::hostCpu(): what lavapipe runs on
     std::string loadAverageStart, loadAverageEnd; // /proc/loadavg where readable: others' load skews lavapipe timings
     double totalSeconds = 0.0;
     std::string startedUtc;

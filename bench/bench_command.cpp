@@ -438,6 +438,7 @@ int runBenchCommand(int argc, char** argv) {
     report.options = o;
     report.startedUtc = utcNow();
     report.loadAverageStart = loadAverage();
+    report.hostCpu = hostCpu();
     auto start = std::chrono::steady_clock::now();
     try {
         Sweep sweep(o, tmp);

@@ -191,6 +191,7 @@ void writeJson(const BenchReport& rep, const std::filesystem::path& file) {
     j["devices"] = devs;
     j["notes"] = rep.notes;
     j["load_average"] = {{"start", rep.loadAverageStart}, {"end", rep.loadAverageEnd}};
+    j["host_cpu"] = rep.hostCpu;
     json rows = json::array();
     for (const RunResult& r : rep.results) {
         json x{{"backend", r.backend}, {"variant", toString(r.variant)}, {"instances", r.count},
@@ -576,6 +577,9 @@ void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::file
     for (const DeviceLine& d : rep.devices)
         md << "Device (backend " << d.backend << "): " << d.deviceName << " (" << d.deviceType << "), driver "
            << d.driverName << " (" << d.driverInfo << ")  \n";
+    if (!rep.hostCpu.empty())
+        md << "Host CPU: " << rep.hostCpu
+           << " (a CPU device such as lavapipe runs on it; its ratios change from one CPU to another)  \n";
     if (!rep.loadAverageStart.empty())
         md << "Host load average (1, 5, 15 min) at start: " << rep.loadAverageStart << "; at end: " << rep.loadAverageEnd
            << " (lavapipe runs on the CPU: other processes' load inflates and scatters the times)  \n";

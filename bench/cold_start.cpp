@@ -30,6 +30,21 @@ std::string loadAverage() {
     return a + " " + b + " " + c;
 }
 
+std::string hostCpu() {
+    std::ifstream f("/proc/cpuinfo");
+    std::string line, model;
+    int cpus = 0;
+    while (std::getline(f, line)) {
+        if (line.rfind("processor", 0) == 0) ++cpus;
+        if (model.empty() && line.rfind("model name", 0) == 0) {
+            size_t colon = line.find(':');
+            if (colon != std::string::npos) model = line.substr(line.find_first_not_of(" \t", colon + 1));
+        }
+    }
+    if (model.empty() || cpus == 0) return "";
+    return model + " x " + std::to_string(cpus);
+}
+
 std::string utcNow() {
     std::time_t t = std::time(nullptr);
     char buf[64];

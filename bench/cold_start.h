@@ -26,6 +26,9 @@ struct ColdStartRow {
 // The first three fields of /proc/loadavg, or "" where there is none (not Linux): others' load
 // skews lavapipe timings, so reports record it.
 std::string loadAverage();
+// The host CPU as "<model name> x <logical CPUs>" from /proc/cpuinfo, or "" where there is none:
+// lavapipe runs on it, and its ratios move with it (triangle traversal against field sampling).
+std::string hostCpu();
 // Now, as "YYYY-MM-DD HH:MM:SS UTC".
 std::string utcNow();
 

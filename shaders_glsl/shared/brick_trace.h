@@ -241,6 +241,7 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
     ContributorList contributors = list;
     if (blends && !haveList && (sdfValid || shadow)) contributors = gatherContributors(entry);
     TriangleHit tri;
+    tri.t = RAY_TMAX;
     bool triValid = false;
     // k = 0: the influence at the root; k = 1: the triangle lookup, then for shadow rays the
     // influence at the triangle. One call site each of the blended field and the lookup (each
@@ -248,6 +249,11 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
     // ray's lookup stops a little past root + compositionUpper (hybridTriangleReach).
     SHARED_DONT_UNROLL for (uint k = 0u; k < 2u; ++k) {
         if (k == 1u) {
+            // Selective scheme, shadow ray: no lookup. The hybrid triangles are in the shadow
+            // mask, so a triangle that counts occludes by itself, seen directly, and one that
+            // does not occludes nothing: only the root is the brick's to report (hybrid.h, the
+            // same for a region).
+            if (shadow && selective) break;
             float triTo = local ? min(t1, tOut + slack) : hybridTriangleReach(fc, tS, influence, t1);
             triValid = backendHybridTriangle(worldRay, triFrom, triTo, tri);
             if (!shadow) break;

@@ -164,8 +164,13 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, u
     if (inRegion && !sdfValid) return false;
     // The whole segment: bounding it with hybridTriangleReach, as Hybrid-B does, needs the
     // influence before the lookup, and that order measured slower here with shadows on lavapipe.
+    // A region's shadow ray needs no triangle: the instance's triangles are in the shadow mask,
+    // so one that counts (shadowTriangleCounts) occludes by itself, seen directly on the same
+    // segment, and one that does not count occludes nothing. Only the SDF hit is the region's to
+    // report; the ray's occlusion is the same.
     TriangleHit tri;
-    bool triValid = backendHybridTriangle(worldRay, t0, t1, tri);
+    tri.t = RAY_TMAX;
+    bool triValid = !(shadow && inRegion) && backendHybridTriangle(worldRay, t0, t1, tri);
     Candidate sdf;
     sdf.valid = sdfValid;
     sdf.t = tS;
