@@ -50,8 +50,8 @@ if(NOT MELDRT_CPU_ONLY)
   # meldrt bench --quick: checks the report's structure (never its timings) and bad options.
   add_test(NAME "bench: quick report" COMMAND python3 "${CMAKE_CURRENT_SOURCE_DIR}/bench/check_bench_report.py"
     "$<TARGET_FILE:meldrt>" "${CMAKE_CURRENT_BINARY_DIR}/bench-tmp")
-  # Its runs usually take 7 minutes; after a shader change lavapipe compiles every pipeline
-  # again, with the validation layer on, and that took 15 minutes and more on a 2-core EPYC.
+  # About a minute with lavapipe's shader cache warm; after a shader change it compiles every
+  # pipeline again, with the validation layer on, and that ran past 900 s on a 2-core EPYC.
   set_tests_properties("bench: quick report" PROPERTIES TIMEOUT 1800 ENVIRONMENT "MELDRT_VALIDATION=1;${MELDRT_TEST_CACHE}")
 endif()
 
