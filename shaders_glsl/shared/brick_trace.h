@@ -249,11 +249,7 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
     // ray's lookup stops a little past root + compositionUpper (hybridTriangleReach).
     SHARED_DONT_UNROLL for (uint k = 0u; k < 2u; ++k) {
         if (k == 1u) {
-            // Selective scheme, shadow ray: no lookup. The hybrid triangles are in the shadow
-            // mask, so a triangle that counts occludes by itself, seen directly, and one that
-            // does not occludes nothing: only the root is the brick's to report (hybrid.h, the
-            // same for a region).
-            if (shadow && selective) break;
+            if (shadow && shadowSeesHybridTriangles(fc)) break; // the root alone (hybrid.h)
             float triTo = local ? min(t1, tOut + slack) : hybridTriangleReach(fc, tS, influence, t1);
             triValid = backendHybridTriangle(worldRay, triFrom, triTo, tri);
             if (!shadow) break;
@@ -270,7 +266,7 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
         bool triCounts = triValid && shadowTriangleCounts(triInfluence, fc.compositionLower, fc.compositionUpper);
         float t = triCounts && (!sdfCounts || tri.t < tS) ? tri.t : tS;
         if (!(sdfCounts || triCounts) || !(t < tMax) || !(t >= tMin)) return false;
-        if (t < tIn - slack || t > tOut + slack) return false; // as below: each brick its own part
+        if (t < tIn - slack || t > tOut + slack) return false; // each brick judges its own part
         tHit = t;
         h.t = t;
         return true;
@@ -278,10 +274,15 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
     Composite c = composeHit(triangleCandidate(worldRay, triValid, tri), sdf, influence, fc.compositionLower,
                              fc.compositionUpper);
     if (!c.valid || !(c.t < tMax) || !(c.t >= tMin)) return false;
-    // A brick reports only what lies in it: the triangle found on the entry's segment may be
-    // another brick's, and that brick reports it. Then which bricks a traversal skips past the
-    // closest hit cannot change the result, so both backends agree.
-    if (c.t < tIn - slack || c.t > tOut + slack) return false;
+    // A brick reports what lies in it or past it, never before it. Past it: the composite lies
+    // between the root and the triangle, and with the triangle further on it can lie past the
+    // brick's exit, where the brick that holds it has no root of its own (or no slot) and would
+    // report the bare triangle; the ray would then show that triangle buried under the blended
+    // surface, dark since its shadow ray hits that surface. Before it: a traversal that has
+    // found a closer hit may skip this brick, depending on its order. So the closest composite
+    // m comes from a brick the ray enters at or before m, which every traversal visits (the
+    // closest hit so far never drops below m): the result is the same in both backends.
+    if (c.t < tIn - slack) return false;
     tHit = c.t;
     setHybridHit(c, tS, triValid, tri, h);
     return true;

@@ -53,6 +53,15 @@ SHARED_INLINE Candidate triangleCandidate(IN(Ray) ray, bool valid, IN(TriangleHi
     return c;
 }
 
+// Whether shadow rays see the hybrid triangles directly: MASK_HYBRID_TRIANGLES is in the shadow
+// mask (the selective scheme of both hybrids, frame_setup.cpp). Then a hybrid entry's shadow ray
+// needs no triangle lookup: a triangle that counts (shadowTriangleCounts) occludes by itself, hit
+// directly on the same segment, so only the SDF hit is the entry's to report; the ray's
+// occlusion is the same.
+SHARED_INLINE bool shadowSeesHybridTriangles(IN(FrameConstants) fc) {
+    return (fc.shadowMask & MASK_HYBRID_TRIANGLES) != 0u;
+}
+
 // A hybrid result with nothing found yet.
 SHARED_INLINE HybridHit emptyHybridHit(float tMax) {
     HybridHit h;
@@ -164,13 +173,9 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, u
     if (inRegion && !sdfValid) return false;
     // The whole segment: bounding it with hybridTriangleReach, as Hybrid-B does, needs the
     // influence before the lookup, and that order measured slower here with shadows on lavapipe.
-    // A region's shadow ray needs no triangle: the instance's triangles are in the shadow mask,
-    // so one that counts (shadowTriangleCounts) occludes by itself, seen directly on the same
-    // segment, and one that does not count occludes nothing. Only the SDF hit is the region's to
-    // report; the ray's occlusion is the same.
     TriangleHit tri;
     tri.t = RAY_TMAX;
-    bool triValid = !(shadow && inRegion) && backendHybridTriangle(worldRay, t0, t1, tri);
+    bool triValid = !(shadow && shadowSeesHybridTriangles(fc)) && backendHybridTriangle(worldRay, t0, t1, tri);
     Candidate sdf;
     sdf.valid = sdfValid;
     sdf.t = tS;

@@ -5,6 +5,7 @@
 #include "frame/brick_schedule.h"
 #include "frame/cpu_reference.h"
 #include "frame/sdf_scene.h"
+#include "scene/grid_scene.h"
 #include "sdf/cpu_sdf_data.h"
 #include "sdf/sdf_cache.h"
 #include "shared/brick_layout.h"
@@ -30,6 +31,7 @@ bool backendHybridTriangle(const Ray&, float, float, TriangleHit&) {
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <random>
 
@@ -460,4 +462,36 @@ TEST_CASE("hybrid triangle reach: a triangle past it cannot change the composite
     INFO(cut << " cases lost their nearest triangle to the reach");
     CHECK(mismatches == 0);
     CHECK(cut > 10000);
+}
+
+// A brick's composite lies between its root and the entry's nearest triangle, so with the
+// triangle further on it can lie past the brick's exit. The brick must report it: the brick
+// that holds it has no root of its own (or no slot, in the selective scheme) and would report
+// the bare triangle, buried under the blended surface and dark in its shadow. Seen against
+// Hybrid-A, which composes per entry and has no bricks, that showed as pixels where A blends
+// (source >= 0.25) and B shows the bare triangle (source 0): 30 on this frame when bricks
+// dropped such composites, 8 since. Those 8 lie along the edges of thin bridges, where the
+// brick field (trilinear over its 8-bit texels) and A's sphere-traced blend of the coarse grids
+// differ in where the surface ends.
+TEST_CASE("Hybrid-B shows the blend where Hybrid-A does: no bare triangle buried under it", "[bricks][composition]") {
+    GridSceneOptions grid;
+    grid.model = std::filesystem::path(MELDRT_SOURCE_DIR) / "scenes/assets/suzanne.glb";
+    grid.count = 4;
+    grid.width = 256;
+    grid.height = 144;
+    Scene scene = makeGridScene(grid);
+    FrameDesc desc{grid.width, grid.height, 0.5f, PipelineKind::HybridA}; // closest approach, as the bench's quality frame
+    AovImage a = renderReference(scene, desc);
+    desc.pipeline = PipelineKind::HybridB;
+    AovImage b = renderReference(scene, desc);
+    size_t blended = 0, bare = 0;
+    for (size_t i = 0; i < a.pixels.size(); ++i) {
+        const gpu::PixelAov &pa = a.pixels[i], &pb = b.pixels[i];
+        if (!std::isfinite(pa.depth) || !std::isfinite(pb.depth) || !(pa.source >= 0.25f)) continue;
+        ++blended;
+        if (pb.source == 0.0f) ++bare;
+    }
+    INFO(bare << " of " << blended << " pixels that Hybrid-A blends show a bare triangle in Hybrid-B");
+    CHECK(blended > 300);
+    CHECK(bare <= 16);
 }
