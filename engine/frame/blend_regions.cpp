@@ -10,10 +10,11 @@
 
 #include <algorithm>
 #include <chrono>
-#include <exception>
-#include <thread>
 #include <cmath>
+#include <exception>
+#include <limits>
 #include <numeric>
+#include <thread>
 #include <unordered_map>
 
 namespace meldrt {
@@ -545,12 +546,15 @@ void BlendRegionFinder::findBricks(const FrameData& frame, uint32_t e, const gpu
         result.bricksMasks.assign(brickBoxes.size(), uint8_t(0xFF));
         for (size_t b = 0; b < brickBoxes.size(); ++b) {
             if (!result.bricksOut[b]) continue;
+            search.band = band;
             result.bricksOut[b] = search.boxMayBlend(inst.worldFromObject, inst.scale, brickBoxes[b].lo, brickBoxes[b].hi, levels) ? 1 : 0;
             s.cellsKept += result.bricksOut[b];
             if (!result.bricksOut[b]) continue;
-            // The update samples the brick's texels, which span its box.
+            // The update samples the brick's texels, which span its box. The mask is about
+            // which contributors can change the blend there, wherever the surface lies: no band.
             glm::vec3 lo = brickBoxes[b].lo, size = brickBoxes[b].hi - brickBoxes[b].lo;
             glm::vec3 c = glm::vec3(inst.worldFromObject * glm::vec4(lo + 0.5f * size, 1.0f));
+            search.band = std::numeric_limits<float>::infinity();
             uint32_t mask = search.mayBlend(c, 0.5f * glm::length(size) * inst.scale);
             if (mask != 0) result.bricksMasks[b] = uint8_t(mask);
         }

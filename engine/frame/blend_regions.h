@@ -128,9 +128,12 @@ public:
     static constexpr uint32_t kAutoDepth = 0;
     static constexpr uint32_t kMinAutoDepth = 2, kMaxAutoDepth = 5;
     static constexpr float kCellPixels = 3.0f;
-    // Levels below a brick (9^3 voxels): sub-boxes of 2.25 voxels, so a brick is kept only where
-    // the blended surface can come within about L * 2 voxels of it (L: the Lipschitz bound).
-    static constexpr uint32_t kBrickLevels = 2;
+    // Levels below a brick (9^3 voxels): sub-boxes of 1.125 voxels, so a brick is kept only where
+    // the blended surface can come within about L voxels of it (L: the Lipschitz bound). On the
+    // bench grid (64 animated instances, t = 0.5 s) 2 levels kept 13998 bricks, 3 keep 12637 and
+    // 4 would keep 11649, of which about 10900 hold a root; each level costs more search than
+    // the update it saves past 3.
+    static constexpr uint32_t kBrickLevels = 3;
     static constexpr uint32_t kMaxDepth = 8;
 
 private:

@@ -137,9 +137,11 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
         std::vector<BlendRegionStats> stats(parallelWorkers());
         auto start = std::chrono::steady_clock::now();
         parallelFor(begin, end, [&](unsigned w, uint32_t e) {
-            if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL)
-                regions->findBricks(frame, e, lists[e - begin], frame.constants.compositionLower, boxes[e - begin],
-                                    BlendRegionFinder::kBrickLevels, stats[w], keeps[e - begin], masks[e - begin]);
+            const gpu::GpuInstance& entry = frame.entries[e];
+            if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) return;
+            float band = brickRootBand(set_->objects[entry.objectIndex], entry.scale);
+            regions->findBricks(frame, e, lists[e - begin], band, boxes[e - begin], BlendRegionFinder::kBrickLevels, stats[w],
+                                keeps[e - begin], masks[e - begin]);
         });
         for (const BlendRegionStats& w : stats) {
             plan.regionStats.entriesBlending += w.entriesBlending;
@@ -236,6 +238,10 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     if (plan.slotTable.empty()) plan.slotTable.push_back(0);
     plan.slotCount = std::max(1u, slotCount_);
     return plan;
+}
+
+float brickRootBand(const gpu::GpuBrickObject& object, float scale) {
+    return (gpu::BRICK_DISTANCE_RANGE / float(gpu::BRICK_DISTANCE_STEPS)) * object.voxelSize * scale;
 }
 
 uint32_t brickSurfaceBox(const std::vector<int>& texels) {

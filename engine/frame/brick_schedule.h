@@ -14,9 +14,10 @@
 // Full update (the thesis's scheme, for comparison): every brick of every instance has its own
 // slot and is refreshed every frame.
 // Selective scheme (FRAME_FLAG_BLEND_BRICKS, the default): only bricks where the blend can move
-// the instance's surface (BlendRegionFinder::findBricks: the blend-region test on the brick and
-// its sub-boxes) have a slot and are refreshed (by either update mode); every other brick has none (NO_BLEND_REGION in the slot table, no base slot) and
-// the trace skips it: there the instance is its triangles.
+// the instance's surface and that surface can lie (BlendRegionFinder::findBricks, the
+// blend-region test on the brick and its sub-boxes, within brickRootBand of 0) have a slot and
+// are refreshed (by either update mode); every other brick has none (NO_BLEND_REGION in the
+// slot table, no base slot) and the trace skips it: there the instance is its triangles.
 #pragma once
 
 #include "frame/frame_setup.h"
@@ -81,6 +82,15 @@ private:
     uint32_t blendOp_ = 0;
     float blendRadius_ = -1.0f;
 };
+
+// The band (world units) within which the selective scheme keeps a brick whose blended field
+// may come: one quantization step of the slot's distances (BRICK_DISTANCE_RANGE /
+// BRICK_DISTANCE_STEPS voxels). A texel rounds to 0, where the trace can find a root, only
+// within half a step of 0, so a brick whose field stays a step or more from 0 everywhere stores
+// no voxel that can hold a root (brickVoxelHoldsZero): in the selective scheme such a brick
+// reports nothing (brick_trace.h), and it needs no slot. The other half step covers the float
+// differences between the bound and the update.
+float brickRootBand(const gpu::GpuBrickObject& object, float scale);
 
 // The surface box word of a slot (BRICK_BOX_WORD) from its BRICK_TEXELS quantized texels, as the
 // update pass computes it.

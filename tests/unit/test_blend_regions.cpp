@@ -2,6 +2,7 @@
 // prune contributors, empty where nothing blends, and Lipschitz bounds that hold.
 #include "accel/cpu_scene_bvh.h"
 #include "frame/blend_regions.h"
+#include "frame/brick_schedule.h"
 #include "frame/frame_setup.h"
 #include "frame/sdf_scene.h"
 #include "scene/scene.h"
@@ -203,7 +204,7 @@ TEST_CASE("the automatic region depth follows the instance's size in the image",
     CHECK(BlendRegionFinder::autoDepth(fc, off) == BlendRegionFinder::kMinAutoDepth);
 }
 
-TEST_CASE("Hybrid-B keeps every brick that holds a point near the blended surface where the blend differs from the union",
+TEST_CASE("Hybrid-B keeps every brick that holds a point of the blended surface where the blend differs from the union",
           "[regions][bricks]") {
     const Scene base = loadTestScene("scenes/default.json");
     const SdfSceneData fields = buildSdfSceneData(base, {true, false}, defaultSdfCacheDir());
@@ -213,7 +214,7 @@ TEST_CASE("Hybrid-B keeps every brick that holds a point near the blended surfac
     std::uniform_real_distribution<float> u(0.0f, 1.0f);
     const int kScenes = 150, kSamples = 400;
     size_t moved = 0, outside = 0, movedCentreRule = 0, outsideCentreRule = 0;
-    uint64_t bricks = 0, kept = 0, maskMismatch = 0, prunedContributors = 0, fullContributors = 0;
+    uint64_t bricks = 0, kept = 0, keptWideBand = 0, maskMismatch = 0, prunedContributors = 0, fullContributors = 0;
     for (int sc = 0; sc < kScenes; ++sc) {
         Scene s = randomScene(base, rng);
         FrameDesc desc;
@@ -221,7 +222,6 @@ TEST_CASE("Hybrid-B keeps every brick that holds a point near the blended surfac
         desc.pipeline = PipelineKind::HybridB;
         BrickSetData set = buildBrickSet(s, fields.objects, fields.gridValues);
         FrameData frame = prepareFrame(s, geometry, desc, &set.objectBounds);
-        const float band = frame.constants.compositionLower;
         CpuTraceScene trace = CpuTraceScene::fromBuffers(geometry, frame.entries, frame.entryBvh, frame.regions, frame.regionCells);
         CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
         CpuTraceScene::Bind bindTrace(trace);
@@ -233,16 +233,23 @@ TEST_CASE("Hybrid-B keeps every brick that holds a point near the blended surfac
             if (inst.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
             gpu::ContributorList list = gpu::gatherContributors(e);
             const gpu::GpuBrickObject& bo = set.objects[inst.objectIndex];
+            const float band = brickRootBand(bo, inst.scale); // what the scheduler passes
             std::vector<Aabb> boxes(bo.brickCount);
             for (uint32_t b = 0; b < bo.brickCount; ++b) {
                 boxes[b].lo = set.bricks[bo.firstBrick + b].lo;
                 boxes[b].hi = set.bricks[bo.firstBrick + b].hi;
             }
-            std::vector<uint8_t> keep(bo.brickCount, 1), masks;
+            std::vector<uint8_t> keep(bo.brickCount, 1), masks, wide(bo.brickCount, 1), wideMasks;
             BlendRegionStats stats;
             finder.findBricks(frame, e, list, band, boxes, BlendRegionFinder::kBrickLevels, stats, keep, masks);
+            // The band the scheme used before (the composition's): the surface band keeps fewer.
+            finder.findBricks(frame, e, list, frame.constants.compositionLower, boxes, BlendRegionFinder::kBrickLevels, stats,
+                              wide, wideMasks);
             bricks += bo.brickCount;
-            for (uint8_t k : keep) kept += k;
+            for (uint32_t b = 0; b < bo.brickCount; ++b) {
+                kept += keep[b];
+                keptWideBand += wide[b];
+            }
             // A kept brick's texels and ring see the same blend from its mask's contributors.
             for (uint32_t b = 0; b < bo.brickCount; ++b) {
                 if (!keep[b]) continue;
@@ -269,12 +276,20 @@ TEST_CASE("Hybrid-B keeps every brick that holds a point near the blended surfac
                 gpu::FieldSample f = gpu::evalBlendedField(c, list, op, radius, false);
                 centreRule[b] = std::abs(f.distance - f.nearest) > 1e-6f ? 1 : 0;
             }
+            // Points of the blended surface: random points of a brick moved onto it along the
+            // field's gradient (a few Newton steps), kept where they still lie in that brick.
             for (int k = 0; k < kSamples && bo.brickCount > 0; ++k) {
                 uint32_t b = std::min(bo.brickCount - 1, uint32_t(u(rng) * float(bo.brickCount)));
                 glm::vec3 q = boxes[b].lo + (boxes[b].hi - boxes[b].lo) * glm::vec3(u(rng), u(rng), u(rng));
                 glm::vec3 p = glm::vec3(inst.worldFromObject * glm::vec4(q, 1.0f));
                 gpu::FieldSample f = gpu::evalBlendedField(p, list, op, radius, false);
-                if (!(std::abs(f.distance - f.nearest) > 1e-6f) || !(std::abs(f.distance) <= band)) continue;
+                for (int n = 0; n < 4; ++n) {
+                    p -= f.distance * f.normal;
+                    f = gpu::evalBlendedField(p, list, op, radius, false);
+                }
+                q = glm::vec3(inst.objectFromWorld * glm::vec4(p, 1.0f));
+                if (glm::any(glm::lessThan(q, boxes[b].lo)) || glm::any(glm::greaterThan(q, boxes[b].hi))) continue;
+                if (!(std::abs(f.distance - f.nearest) > 1e-6f) || !(std::abs(f.distance) <= 0.5f * band)) continue;
                 ++moved;
                 outside += keep[b] ? 0 : 1;
                 ++movedCentreRule;
@@ -282,10 +297,12 @@ TEST_CASE("Hybrid-B keeps every brick that holds a point near the blended surfac
             }
         }
     }
-    INFO("bricks kept " << kept << " of " << bricks << "; points where the blend moved the field near its surface: "
-                        << moved << ", in dropped bricks: " << outside << " (centre rule: " << outsideCentreRule << ")");
+    INFO("bricks kept " << kept << " of " << bricks << " (" << keptWideBand << " with the composition band); surface "
+                        << "points where the blend moved the field: " << moved << ", in dropped bricks: " << outside
+                        << " (centre rule: " << outsideCentreRule << ")");
     CHECK(moved > 2000);
-    CHECK(kept < bricks / 2); // the test drops bricks, so it could miss some
+    CHECK(kept < bricks / 2);      // the test drops bricks, so it could miss some
+    CHECK(kept < keptWideBand);    // and the surface band drops more than the composition band
     CHECK(outsideCentreRule > 20); // and a too-eager rule is caught
     CHECK(outside == 0);
     INFO("contributors of kept bricks: " << prunedContributors << " after the masks, " << fullContributors << " listed");
