@@ -157,6 +157,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
         const gpu::GpuBrickObject& bo = set_->objects[entry.objectIndex];
         InstanceState& st = instances_[i];
         st.bricks.resize(bo.brickCount);
+        std::vector<uint32_t> pool; // this frame's st.pool
         entry.brickSlotOffset = uint32_t(plan.slotTable.size());
         plan.bricksTotal += bo.brickCount;
         if (selective && e >= batchEnd) {
@@ -179,14 +180,15 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             w.brick = bo.firstBrick + b;
             w.ids[0] = e;
             w.count = 1;
-            std::vector<uint32_t> contributors{i};
+            uint32_t contributors[gpu::BRICK_MAX_CONTRIBUTORS] = {i};
+            uint32_t contributorCount = 1;
             // Selective: of the contributors whose boxes reach the brick, only those the region
             // test found can change the blend on its texels; the others are exact no-ops there.
             uint32_t matter = reach[b] & (selective ? masks[e - batchBegin][b] : 0xFFu);
             for (uint32_t k = 1; k < list.count; ++k)
                 if (matter & (1u << k)) {
                     w.ids[w.count++] = list.ids[k];
-                    contributors.push_back(frame.entryInstance[list.ids[k]]);
+                    contributors[contributorCount++] = frame.entryInstance[list.ids[k]];
                 }
             for (uint32_t k = w.count; k < gpu::BRICK_MAX_CONTRIBUTORS; ++k) w.ids[k] = e;
             BrickState& bs = st.bricks[b];
@@ -196,14 +198,14 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             if (selective && !(reached && keeps[e - batchBegin][b])) {
                 if (bs.slot != kNoSlot) release(bs.slot);
                 bs.slot = kNoSlot;
-                bs.contributors.clear();
+                bs.contributors = kNoList;
                 plan.slotTable.push_back(gpu::NO_BLEND_REGION);
                 continue;
             }
             if (mode == BrickUpdate::Incremental && !reached) {
                 if (bs.slot != kNoSlot) release(bs.slot);
                 bs.slot = kNoSlot;
-                bs.contributors.clear();
+                bs.contributors = kNoList;
                 uint32_t& base = baseSlot_[bo.firstBrick + b];
                 if (base == kNoSlot) { // the object's unblended field in this brick, computed once
                     base = allocate();
@@ -213,16 +215,21 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
                 plan.slotTable.push_back(base);
                 continue;
             }
-            bool refresh = mode == BrickUpdate::Full || blendChanged || bs.slot == kNoSlot ||
-                           bs.contributors != contributors;
-            for (uint32_t c : contributors) refresh = refresh || moved[c];
+            bool sameContributors = bs.contributors != kNoList && st.pool[bs.contributors] == contributorCount &&
+                                    std::equal(contributors, contributors + contributorCount,
+                                               st.pool.begin() + bs.contributors + 1);
+            bool refresh = mode == BrickUpdate::Full || blendChanged || bs.slot == kNoSlot || !sameContributors;
+            for (uint32_t k = 0; k < contributorCount; ++k) refresh = refresh || moved[contributors[k]];
             if (bs.slot == kNoSlot) bs.slot = allocate();
-            bs.contributors = std::move(contributors);
+            bs.contributors = uint32_t(pool.size());
+            pool.push_back(contributorCount);
+            pool.insert(pool.end(), contributors, contributors + contributorCount);
             w.slot = bs.slot;
             if (refresh) plan.work.push_back(w);
             plan.slotTable.push_back(bs.slot);
             ++plan.ownSlots;
         }
+        st.pool = std::move(pool);
         if (slotCount_ > slotLimit)
             throw ResourceError("", "instances",
                                 "Hybrid-B needs more than " + std::to_string(slotLimit) + " brick slots (" +
