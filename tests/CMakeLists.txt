@@ -50,9 +50,10 @@ if(NOT MELDRT_CPU_ONLY)
   # meldrt bench --quick: checks the report's structure (never its timings) and bad options.
   add_test(NAME "bench: quick report" COMMAND python3 "${CMAKE_CURRENT_SOURCE_DIR}/bench/check_bench_report.py"
     "$<TARGET_FILE:meldrt>" "${CMAKE_CURRENT_BINARY_DIR}/bench-tmp")
-  # About a minute with lavapipe's shader cache warm; after a shader change it compiles every
-  # pipeline again, with the validation layer on, and that ran past 900 s on a 2-core EPYC.
-  set_tests_properties("bench: quick report" PROPERTIES TIMEOUT 1800 ENVIRONMENT "MELDRT_VALIDATION=1;${MELDRT_TEST_CACHE}")
+  # About a minute with lavapipe's shader cache warm; with the cache empty it compiles every
+  # pipeline, with the validation layer on: 1473 s on a 2-core EPYC (fresh clone, 2026-12-23),
+  # and that host's speed varies up to 2x from day to day.
+  set_tests_properties("bench: quick report" PROPERTIES TIMEOUT 3000 ENVIRONMENT "MELDRT_VALIDATION=1;${MELDRT_TEST_CACHE}")
 endif()
 
 if(NOT MELDRT_CPU_ONLY)
