@@ -180,16 +180,11 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             w.brick = bo.firstBrick + b;
             w.ids[0] = e;
             w.count = 1;
-            uint32_t contributors[gpu::BRICK_MAX_CONTRIBUTORS] = {i};
-            uint32_t contributorCount = 1;
             // Selective: of the contributors whose boxes reach the brick, only those the region
             // test found can change the blend on its texels; the others are exact no-ops there.
             uint32_t matter = reach[b] & (selective ? masks[e - batchBegin][b] : 0xFFu);
             for (uint32_t k = 1; k < list.count; ++k)
-                if (matter & (1u << k)) {
-                    w.ids[w.count++] = list.ids[k];
-                    contributors[contributorCount++] = frame.entryInstance[list.ids[k]];
-                }
+                if (matter & (1u << k)) w.ids[w.count++] = list.ids[k];
             for (uint32_t k = w.count; k < gpu::BRICK_MAX_CONTRIBUTORS; ++k) w.ids[k] = e;
             BrickState& bs = st.bricks[b];
             bool reached = w.count > 1;
@@ -198,14 +193,12 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             if (selective && !(reached && keeps[e - batchBegin][b])) {
                 if (bs.slot != kNoSlot) release(bs.slot);
                 bs.slot = kNoSlot;
-                bs.contributors = kNoList;
                 plan.slotTable.push_back(gpu::NO_BLEND_REGION);
                 continue;
             }
             if (mode == BrickUpdate::Incremental && !reached) {
                 if (bs.slot != kNoSlot) release(bs.slot);
                 bs.slot = kNoSlot;
-                bs.contributors = kNoList;
                 uint32_t& base = baseSlot_[bo.firstBrick + b];
                 if (base == kNoSlot) { // the object's unblended field in this brick, computed once
                     base = allocate();
@@ -215,15 +208,18 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
                 plan.slotTable.push_back(base);
                 continue;
             }
-            bool sameContributors = bs.contributors != kNoList && st.pool[bs.contributors] == contributorCount &&
-                                    std::equal(contributors, contributors + contributorCount,
-                                               st.pool.begin() + bs.contributors + 1);
-            bool refresh = mode == BrickUpdate::Full || blendChanged || bs.slot == kNoSlot || !sameContributors;
-            for (uint32_t k = 0; k < contributorCount; ++k) refresh = refresh || moved[contributors[k]];
+            // The scene instances the slot was last computed from against this frame's (w.ids are
+            // entries; ids[0] is i). An offset past the pool (a frame that threw) reads as changed.
+            bool sameContributors = bs.slot != kNoSlot && size_t(bs.contributors) + w.count < st.pool.size() &&
+                                    st.pool[bs.contributors] == w.count;
+            for (uint32_t k = 0; sameContributors && k < w.count; ++k)
+                sameContributors = st.pool[bs.contributors + 1 + k] == frame.entryInstance[w.ids[k]];
+            bool refresh = mode == BrickUpdate::Full || blendChanged || !sameContributors;
+            for (uint32_t k = 0; k < w.count; ++k) refresh = refresh || moved[frame.entryInstance[w.ids[k]]];
             if (bs.slot == kNoSlot) bs.slot = allocate();
             bs.contributors = uint32_t(pool.size());
-            pool.push_back(contributorCount);
-            pool.insert(pool.end(), contributors, contributors + contributorCount);
+            pool.push_back(w.count);
+            for (uint32_t k = 0; k < w.count; ++k) pool.push_back(frame.entryInstance[w.ids[k]]);
             w.slot = bs.slot;
             if (refresh) plan.work.push_back(w);
             plan.slotTable.push_back(bs.slot);

@@ -57,13 +57,12 @@ public:
 
 private:
     static constexpr uint32_t kNoSlot = 0xFFFFFFFFu;
-    static constexpr uint32_t kNoList = 0xFFFFFFFFu;
     // Eight bytes a brick: a scene of 10^5 instances holds tens of millions of them, and most
     // have no slot in the selective scheme.
     struct BrickState {
-        uint32_t slot = kNoSlot;         // own slot, kNoSlot when it reads the base slot or none
-        uint32_t contributors = kNoList; // own slot: offset in its instance's pool of the
-                                         // contributors it was last computed from
+        uint32_t slot = kNoSlot;   // own slot, kNoSlot when it reads the base slot or has none
+        uint32_t contributors = 0; // with an own slot: offset in its instance's pool of the
+                                   // contributors it was last computed from
     };
     struct InstanceState {
         bool seen = false;
