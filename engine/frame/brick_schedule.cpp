@@ -78,6 +78,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
 
     BrickPlan plan;
     plan.compacted = compacted;
+    plan.contributors.assign(frame.entries.size(), gpu::ContributorList{});
     std::vector<bool> moved(scene.instances.size(), false);
     for (size_t e = 0; e < frame.entries.size(); ++e) {
         if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
@@ -173,6 +174,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             reachOf(e, ownList, ownReach);
         }
         const gpu::ContributorList& list = selective ? lists[e - batchBegin] : ownList;
+        plan.contributors[e] = list;
         const std::vector<uint8_t>& reach = selective ? reaches[e - batchBegin] : ownReach;
         for (uint32_t b = 0; b < bo.brickCount; ++b) {
             gpu::GpuBrickWork w{};
@@ -241,6 +243,13 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     if (plan.slotTable.empty()) plan.slotTable.push_back(0);
     plan.slotCount = std::max(1u, slotCount_);
     return plan;
+}
+
+void appendBlendBrickRecord(std::vector<uint32_t>& buffer, const gpu::ContributorList& list, const std::vector<uint32_t>& bricks) {
+    buffer.push_back(list.count);
+    buffer.push_back(list.overflow);
+    buffer.insert(buffer.end(), std::begin(list.ids), std::end(list.ids));
+    buffer.insert(buffer.end(), bricks.begin(), bricks.end());
 }
 
 float brickRootBand(const gpu::GpuBrickObject& object, float scale) {

@@ -281,13 +281,14 @@ struct Renderer::Impl {
     }
 
     // Selective Hybrid-B on rt: each procedural entry's BLAS holds only its slotted bricks, and
-    // the blend-brick buffer maps its primitives back to bricks (bricks.rint).
+    // the blend-brick buffer holds its record: its contributors, and the brick of each primitive
+    // (bricks.rint).
     void updateEntryBrickBlases(const FrameData& frame, const BrickPlan& plan) {
         if (!rt || (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) == 0) return;
         auto t0 = std::chrono::steady_clock::now();
         entryBrickBlases.resize(frame.entries.size());
         entryBrickSlotted.resize(frame.entries.size());
-        std::vector<uint32_t> lists(frame.entries.size(), 0); // per entry: offset of its list
+        std::vector<uint32_t> lists(frame.entries.size(), 0); // per entry: offset of its record
         for (size_t e = 0; e < frame.entries.size(); ++e) {
             const gpu::GpuInstance& entry = frame.entries[e];
             if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
@@ -296,7 +297,7 @@ struct Renderer::Impl {
             for (uint32_t b = 0; b < bo.brickCount; ++b)
                 if (plan.slotTable[entry.brickSlotOffset + b] != gpu::NO_BLEND_REGION) slotted.push_back(b);
             lists[e] = uint32_t(lists.size());
-            lists.insert(lists.end(), slotted.begin(), slotted.end());
+            appendBlendBrickRecord(lists, plan.contributors.at(e), slotted);
             if (slotted == entryBrickSlotted[e] && (entryBrickBlases[e].address() != 0 || slotted.empty())) continue;
             entryBrickSlotted[e] = slotted;
             entryBrickBlases[e] = AccelerationStructure{};

@@ -26,6 +26,7 @@
 //   uint fetchBrickActive(uint slot);
 //   BvhNode fetchBrickNode(uint i);   // compute backend / C++ only
 //   uint fetchBrickIndex(uint i);
+//   uint fetchBlendBrick(uint i);     // rt only (blendBrickContributors)
 #ifndef MELDRT_SHARED_BRICK_TRACE_H
 #define MELDRT_SHARED_BRICK_TRACE_H
 
@@ -42,7 +43,24 @@ uint fetchBrickSlot(uint i);
 uint fetchBrickActive(uint slot);
 BvhNode fetchBrickNode(uint i);
 uint fetchBrickIndex(uint i);
+uint fetchBlendBrick(uint i);
 #endif
+
+// Selective Hybrid-B on rt (BINDING_BLEND_BRICKS): word e is the offset of entry e's record. A
+// record is the entry's contributor list, gathered on the CPU for the frame
+// (BLEND_BRICK_LIST_WORDS words: count, overflow, ids), then the brick (within its object) of
+// each primitive of the entry's BLAS. The list is gatherContributors(e), the same code on the
+// same data, so the intersections and the shading read it instead of each walking the proximity
+// BVH again (appendBlendBrickRecord writes it).
+SHARED_CONST uint BLEND_BRICK_LIST_WORDS = 2u + MAX_BLEND_CONTRIBUTORS;
+
+SHARED_INLINE ContributorList blendBrickContributors(uint record) {
+    ContributorList list;
+    list.count = fetchBlendBrick(record);
+    list.overflow = fetchBlendBrick(record + 1u);
+    for (uint k = 0u; k < MAX_BLEND_CONTRIBUTORS; ++k) list.ids[k] = fetchBlendBrick(record + 2u + k);
+    return list;
+}
 
 // Brick-BVH walk stack (median/SAH trees over <= 2^20 bricks stay far below this depth).
 SHARED_CONST uint BRICK_BVH_STACK_SIZE = 32u;

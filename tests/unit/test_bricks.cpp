@@ -20,6 +20,9 @@ bool backendHybridTriangle(const Ray&, float, float, TriangleHit&) {
     throw std::logic_error("backendHybridTriangle: not available in the brick unit tests");
 }
 } // namespace
+// blendBrickContributors reads the rt backend's blend-brick buffer: here, the test's copy.
+const std::vector<uint32_t>* gBlendBricks = nullptr;
+uint fetchBlendBrick(uint i) { return gBlendBricks->at(i); }
 } // namespace meldrt::gpu
 
 #include "shared/brick_trace.h"
@@ -264,6 +267,53 @@ TEST_CASE("selective brick storage shrinks with the blend regions, and stays exa
                     freshData.words[size_t(ref.slotTable[k]) * gpu::BRICK_SLOT_WORDS + w]);
     }
     CHECK(compared == ref.ownSlots);
+}
+
+TEST_CASE("a blend-brick record carries the entry's contributors as the shaders gather them", "[bricks]") {
+    Scene scene = loadTestScene("scenes/default.json");
+    SdfSceneData fields = coarseFields(scene);
+    BrickSetData set = buildBrickSet(scene, fields.objects, fields.gridValues);
+    BrickScheduler scheduler(set);
+    CpuBrickData data;
+    data.set = &set;
+    FrameDesc desc{scene.render.width, scene.render.height, 0.0f, PipelineKind::HybridB};
+    FrameData frame;
+    BrickPlan plan = test::runCpuBrickFrame(scene, fields, set, scheduler, data, desc, &frame);
+    REQUIRE(plan.contributors.size() == frame.entries.size());
+    CpuSdfData proximity{{}, {}, frame.proximity, frame.entryBounds};
+    CpuSdfData::Bind bind(proximity);
+    std::vector<uint32_t> buffer(frame.entries.size(), 0u);
+    std::vector<std::vector<uint32_t>> bricks(frame.entries.size());
+    uint32_t procedural = 0, blending = 0;
+    for (uint32_t e = 0; e < frame.entries.size(); ++e) {
+        if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) {
+            CHECK(plan.contributors[e].count == 0);
+            continue;
+        }
+        ++procedural;
+        gpu::ContributorList gathered = gpu::gatherContributors(e);
+        const gpu::ContributorList& kept = plan.contributors[e];
+        REQUIRE(kept.count == gathered.count);
+        CHECK(kept.overflow == gathered.overflow);
+        for (uint32_t k = 0; k < gpu::MAX_BLEND_CONTRIBUTORS; ++k) CHECK(kept.ids[k] == gathered.ids[k]);
+        blending += gathered.count > 1 ? 1 : 0;
+        for (uint32_t b = 0; b < e + 3; ++b) bricks[e].push_back(1000u * e + b);
+        buffer[e] = uint32_t(buffer.size());
+        appendBlendBrickRecord(buffer, kept, bricks[e]);
+    }
+    REQUIRE(procedural > 0);
+    CHECK(blending > 0); // the default scene blends: lists longer than the entry itself
+    gpu::gBlendBricks = &buffer;
+    for (uint32_t e = 0; e < frame.entries.size(); ++e) {
+        if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
+        gpu::ContributorList read = gpu::blendBrickContributors(buffer[e]);
+        CHECK(read.count == plan.contributors[e].count);
+        CHECK(read.overflow == plan.contributors[e].overflow);
+        for (uint32_t k = 0; k < gpu::MAX_BLEND_CONTRIBUTORS; ++k) CHECK(read.ids[k] == plan.contributors[e].ids[k]);
+        for (uint32_t p = 0; p < bricks[e].size(); ++p)
+            CHECK(buffer.at(buffer[e] + gpu::BLEND_BRICK_LIST_WORDS + p) == bricks[e][p]);
+    }
+    gpu::gBlendBricks = nullptr;
 }
 
 TEST_CASE("slot words hold 8-bit voxel distances: round to the nearest step, clamp, keep the sign", "[bricks]") {
