@@ -245,13 +245,6 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     return plan;
 }
 
-void appendBlendBrickRecord(std::vector<uint32_t>& buffer, const gpu::ContributorList& list, const std::vector<uint32_t>& bricks) {
-    buffer.push_back(list.count);
-    buffer.push_back(list.overflow);
-    buffer.insert(buffer.end(), std::begin(list.ids), std::end(list.ids));
-    buffer.insert(buffer.end(), bricks.begin(), bricks.end());
-}
-
 float brickRootBand(const gpu::GpuBrickObject& object, float scale) {
     return (gpu::BRICK_DISTANCE_RANGE / float(gpu::BRICK_DISTANCE_STEPS)) * object.voxelSize * scale;
 }

@@ -40,7 +40,7 @@ struct BrickPlan {
     bool compacted = false;                 // slots were renumbered from 0: all in use are refreshed
     // Per entry, its contributors as the shaders gather them (gatherContributors), for the
     // procedural entries of every frame; count 0 for the others. The rt trace reads them from
-    // the blend-brick records instead of walking the proximity BVH per brick and pixel.
+    // the entry records (frame_setup.h) instead of walking the proximity BVH per brick and pixel.
     std::vector<gpu::ContributorList> contributors;
 };
 
@@ -91,10 +91,6 @@ private:
     uint32_t blendOp_ = 0;
     float blendRadius_ = -1.0f;
 };
-
-// Appends entry record (brick_trace.h's blendBrickContributors reads it) to a blend-brick buffer:
-// the contributor list, then `bricks` (within the entry's object, one per BLAS primitive).
-void appendBlendBrickRecord(std::vector<uint32_t>& buffer, const gpu::ContributorList& list, const std::vector<uint32_t>& bricks);
 
 // The band (world units) within which the selective scheme keeps a brick whose blended field
 // may come: one quantization step of the slot's distances (BRICK_DISTANCE_RANGE /

@@ -1,6 +1,7 @@
 #include "frame/frame_setup.h"
 
 #include "core/error.h"
+#include "core/parallel.h"
 #include "frame/blend_regions.h"
 #include "sdf/brick_set.h"
 #include "sdf/cpu_sdf_data.h"
@@ -210,6 +211,24 @@ FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, cons
     auto t3 = std::chrono::steady_clock::now();
     frame.instanceBvhMs = std::chrono::duration<double, std::milli>(t3 - t2).count();
     return frame;
+}
+
+std::vector<gpu::ContributorList> entryContributorLists(const FrameData& frame) {
+    std::vector<gpu::ContributorList> lists(frame.entries.size(), gpu::ContributorList{});
+    CpuSdfData proximity{{}, {}, frame.proximity, frame.entryBounds};
+    parallelFor(0, uint32_t(frame.entries.size()), [&](unsigned, uint32_t e) {
+        if ((frame.entries[e].mask & gpu::MASK_HYBRID_PROCEDURAL) == 0) return;
+        CpuSdfData::Bind bind(proximity); // per thread: the fetch functions read thread-local data
+        lists[e] = gpu::gatherContributors(e);
+    });
+    return lists;
+}
+
+void appendEntryRecord(std::vector<uint32_t>& buffer, const gpu::ContributorList& list, const std::vector<uint32_t>& bricks) {
+    buffer.push_back(list.count);
+    buffer.push_back(list.overflow);
+    buffer.insert(buffer.end(), std::begin(list.ids), std::end(list.ids));
+    buffer.insert(buffer.end(), bricks.begin(), bricks.end());
 }
 
 } // namespace meldrt

@@ -7,6 +7,7 @@
 #include "accel/proximity_bvh.h"
 #include "scene/scene.h"
 #include "shared/gpu_types.h"
+#include "shared/proximity.h"
 
 #include <algorithm>
 #include <optional>
@@ -106,6 +107,15 @@ FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, cons
                        const std::vector<Aabb>* proceduralBoxes = nullptr, const BlendRegionFinder* regions = nullptr);
 
 bool usesBlendRegions(const FrameDesc& desc);
+
+// Per entry, its contributors as the shaders gather them (gatherContributors over the frame's
+// proximity BVH and entry bounds), for the procedural entries; count 0 for the others.
+std::vector<gpu::ContributorList> entryContributorLists(const FrameData& frame);
+
+// Appends an entry record (proximity.h's entryRecordContributors reads it) to the rt backend's
+// entry-record buffer: the contributor list, then `bricks` (selective Hybrid-B: within the
+// entry's object, one per primitive of its BLAS; empty otherwise).
+void appendEntryRecord(std::vector<uint32_t>& buffer, const gpu::ContributorList& list, const std::vector<uint32_t>& bricks);
 
 // The object-space box a procedural entry's BLAS must cover: the model cube padded by the
 // largest blend padding (radius / scale) over the object's instances.

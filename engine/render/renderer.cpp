@@ -59,7 +59,7 @@ struct Renderer::Impl {
     std::vector<AccelerationStructure> entryBrickBlases;
     std::vector<std::vector<uint32_t>> entryBrickSlotted; // the slotted bricks each BLAS holds
     Buffer blendBricks;
-    std::vector<uint32_t> blendBrickLists; // what blendBricks holds
+    std::vector<uint32_t> entryRecords; // what blendBricks holds: the entry records (rt)
     Buffer blendCells; // the regions' cell masks
     Buffer brickObjects, bricks, brickNodes, brickIndices, brickSlots, brickWords, brickActive, brickWork;
     uint32_t brickSlotCapacity = 0;
@@ -280,40 +280,55 @@ struct Renderer::Impl {
         return p.get();
     }
 
-    // Selective Hybrid-B on rt: each procedural entry's BLAS holds only its slotted bricks, and
-    // the blend-brick buffer holds its record: its contributors, and the brick of each primitive
-    // (bricks.rint).
-    void updateEntryBrickBlases(const FrameData& frame, const BrickPlan& plan) {
-        if (!rt || (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) == 0) return;
+    // rt: the frame's entry records (proximity.h): each procedural entry's contributors, gathered
+    // here once per frame (or taken from the brick plan, which gathered them), so no ray walks
+    // the proximity BVH. Selective Hybrid-B: each procedural entry's BLAS holds only its slotted
+    // bricks, and its record maps its primitives back to bricks (bricks.rint).
+    void updateEntryRecords(const FrameData& frame, const BrickPlan* plan) {
+        if (!rt) return;
         auto t0 = std::chrono::steady_clock::now();
-        entryBrickBlases.resize(frame.entries.size());
-        entryBrickSlotted.resize(frame.entries.size());
-        std::vector<uint32_t> lists(frame.entries.size(), 0); // per entry: offset of its record
+        bool selectiveBricks = plan && (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) != 0;
+        std::vector<gpu::ContributorList> gathered;
+        if (!plan) gathered = entryContributorLists(frame);
+        const std::vector<gpu::ContributorList>& contributors = plan ? plan->contributors : gathered;
+        if (selectiveBricks) {
+            entryBrickBlases.resize(frame.entries.size());
+            entryBrickSlotted.resize(frame.entries.size());
+        }
+        std::vector<uint32_t> records(frame.entries.size(), 0); // per entry: offset of its record
+        std::vector<uint32_t> slotted;
         for (size_t e = 0; e < frame.entries.size(); ++e) {
             const gpu::GpuInstance& entry = frame.entries[e];
-            if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
-            const gpu::GpuBrickObject& bo = brickSet->objects[entry.objectIndex];
-            std::vector<uint32_t> slotted;
-            for (uint32_t b = 0; b < bo.brickCount; ++b)
-                if (plan.slotTable[entry.brickSlotOffset + b] != gpu::NO_BLEND_REGION) slotted.push_back(b);
-            lists[e] = uint32_t(lists.size());
-            appendBlendBrickRecord(lists, plan.contributors.at(e), slotted);
-            if (slotted == entryBrickSlotted[e] && (entryBrickBlases[e].address() != 0 || slotted.empty())) continue;
-            entryBrickSlotted[e] = slotted;
-            entryBrickBlases[e] = AccelerationStructure{};
-            if (slotted.empty()) continue;
-            std::vector<Aabb> boxes(slotted.size());
-            for (size_t k = 0; k < slotted.size(); ++k) {
-                boxes[k].lo = brickSet->bricks[bo.firstBrick + slotted[k]].lo;
-                boxes[k].hi = brickSet->bricks[bo.firstBrick + slotted[k]].hi;
+            if ((entry.mask & gpu::MASK_HYBRID_PROCEDURAL) == 0) continue;
+            slotted.clear();
+            if (selectiveBricks && entry.mask == gpu::MASK_HYBRID_PROCEDURAL) {
+                const gpu::GpuBrickObject& bo = brickSet->objects[entry.objectIndex];
+                for (uint32_t b = 0; b < bo.brickCount; ++b)
+                    if (plan->slotTable[entry.brickSlotOffset + b] != gpu::NO_BLEND_REGION) slotted.push_back(b);
+                if (slotted != entryBrickSlotted[e] || (entryBrickBlases[e].address() == 0 && !slotted.empty())) {
+                    entryBrickSlotted[e] = slotted;
+                    entryBrickBlases[e] = AccelerationStructure{};
+                    if (!slotted.empty()) {
+                        std::vector<Aabb> boxes(slotted.size());
+                        for (size_t k = 0; k < slotted.size(); ++k) {
+                            boxes[k].lo = brickSet->bricks[bo.firstBrick + slotted[k]].lo;
+                            boxes[k].hi = brickSet->bricks[bo.firstBrick + slotted[k]].hi;
+                        }
+                        entryBrickBlases[e] = buildProceduralBlas(ctx, boxes);
+                    }
+                }
             }
-            entryBrickBlases[e] = buildProceduralBlas(ctx, boxes);
+            records[e] = uint32_t(records.size());
+            appendEntryRecord(records, contributors.at(e), slotted);
         }
-        if (lists != blendBrickLists) { // static frames keep theirs: no upload
-            refillStorageBuffer(ctx, blendBricks, lists, MemoryCategory::BrickData);
-            blendBrickLists = std::move(lists);
+        if (records != entryRecords) { // static frames keep theirs: no upload
+            // Hybrid-B's count as brick data (they hold its brick lists); the others' are
+            // proximity results.
+            refillStorageBuffer(ctx, blendBricks, records, plan ? MemoryCategory::BrickData : MemoryCategory::ProximityBvh);
+            entryRecords = std::move(records);
         }
-        stats.regionBlasMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        if (selectiveBricks)
+            stats.regionBlasMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     }
 
     std::vector<TlasEntry> tlasEntries(const FrameData& frame) const {
@@ -547,8 +562,10 @@ void Renderer::renderFrameImpl(const FrameDesc& desc) {
         m.stats.bricksUpdated = uint32_t(plan.work.size());
         m.stats.bricksTotal = plan.bricksTotal;
         m.stats.bricksSlotted = plan.ownSlots;
-        m.updateEntryBrickBlases(frame, plan);
+        m.updateEntryRecords(frame, &plan);
         m.uploadBrickPlan(std::move(plan));
+    } else {
+        m.updateEntryRecords(frame, nullptr);
     }
     m.stats.regions = frame.regionStats;
     m.lastRegions = frame.regions;

@@ -26,7 +26,6 @@
 //   uint fetchBrickActive(uint slot);
 //   BvhNode fetchBrickNode(uint i);   // compute backend / C++ only
 //   uint fetchBrickIndex(uint i);
-//   uint fetchBlendBrick(uint i);     // rt only (blendBrickContributors)
 #ifndef MELDRT_SHARED_BRICK_TRACE_H
 #define MELDRT_SHARED_BRICK_TRACE_H
 
@@ -43,24 +42,7 @@ uint fetchBrickSlot(uint i);
 uint fetchBrickActive(uint slot);
 BvhNode fetchBrickNode(uint i);
 uint fetchBrickIndex(uint i);
-uint fetchBlendBrick(uint i);
 #endif
-
-// Selective Hybrid-B on rt (BINDING_BLEND_BRICKS): word e is the offset of entry e's record. A
-// record is the entry's contributor list, gathered on the CPU for the frame
-// (BLEND_BRICK_LIST_WORDS words: count, overflow, ids), then the brick (within its object) of
-// each primitive of the entry's BLAS. The list is gatherContributors(e), the same code on the
-// same data, so the intersections and the shading read it instead of each walking the proximity
-// BVH again (appendBlendBrickRecord writes it).
-SHARED_CONST uint BLEND_BRICK_LIST_WORDS = 2u + MAX_BLEND_CONTRIBUTORS;
-
-SHARED_INLINE ContributorList blendBrickContributors(uint record) {
-    ContributorList list;
-    list.count = fetchBlendBrick(record);
-    list.overflow = fetchBlendBrick(record + 1u);
-    for (uint k = 0u; k < MAX_BLEND_CONTRIBUTORS; ++k) list.ids[k] = fetchBlendBrick(record + 2u + k);
-    return list;
-}
 
 // Brick-BVH walk stack (median/SAH trees over <= 2^20 bricks stay far below this depth).
 SHARED_CONST uint BRICK_BVH_STACK_SIZE = 32u;
@@ -188,8 +170,8 @@ SHARED_INLINE vec3 brickGradient(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN
 // hybrid triangle, composed as in Hybrid-A (hybrid.h). An inactive brick that holds no
 // triangles is rejected at once; one that holds triangles still reports the triangle, so thin
 // mesh parts the coarse field misses are not lost.
-// haveList: list holds gatherContributors(entry) (the compute walk gathers it once per entry);
-// otherwise it is gathered here where needed.
+// haveList: list holds the entry's contributors (the compute walk gathers them once per entry);
+// otherwise they are fetched here where needed (MELDRT_ENTRY_CONTRIBUTORS).
 // shadow: a shadow ray (any hit), which sees the composed surface point by point as in Hybrid-A
 // (composition.h), inside this brick; h then only holds t.
 SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint brick, IN(Ray) worldRay, float tMin,
@@ -257,7 +239,7 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
     // Texels computed from the instance alone: the blend cannot have moved this surface.
     bool blends = (activeWord >> BRICK_CONTRIBUTOR_SHIFT) > 1u;
     ContributorList contributors = list;
-    if (blends && !haveList && (sdfValid || shadow)) contributors = gatherContributors(entry);
+    if (blends && !haveList && (sdfValid || shadow)) contributors = MELDRT_ENTRY_CONTRIBUTORS(entry);
     TriangleHit tri;
     tri.t = RAY_TMAX;
     bool triValid = false;
@@ -326,7 +308,7 @@ SHARED_INLINE bool intersectBrickEntryList(IN(FrameConstants) fc, uint entry, IN
     GpuInstance inst = fetchInstance(entry);
     GpuBrickObject bo = fetchBrickObject(inst.objectIndex);
     if (bo.brickCount == 0u) return false;
-    list = gatherContributors(entry);
+    list = MELDRT_ENTRY_CONTRIBUTORS(entry);
     Ray objectRay = transformRay(inst.objectFromWorld, worldRay);
     vec3 invDir = bvhSafeInverse(objectRay.direction);
     uint stack[BRICK_BVH_STACK_SIZE];

@@ -135,7 +135,7 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, u
         if (!clipToBlendRegion(r, worldRay, t0, t1, s0, s1)) return false;
     }
     // A region carries its own list, gathered once per frame (and pruned: see GpuBlendRegion).
-    list = inRegion ? blendRegionContributors(r) : gatherContributors(entry);
+    list = inRegion ? blendRegionContributors(r) : MELDRT_ENTRY_CONTRIBUTORS(entry);
     // With itself as its only contributor the blend is the entry's own field, the influence is
     // exactly 0 and every composite is the triangle candidate: no field work can change that.
     bool blends = list.count > 1u;

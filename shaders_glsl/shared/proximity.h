@@ -45,6 +45,7 @@ struct ContributorList {
 #ifdef __cplusplus
 BvhNode fetchProximityNode(uint i);
 uint fetchProximityIndex(uint i);
+uint fetchBlendBrick(uint i); // rt's entry records (entryRecordContributors)
 GpuBox fetchInstanceBounds(uint instanceIndex);
 #endif
 
@@ -177,6 +178,31 @@ SHARED_INLINE ContributorList gatherContributors(uint instanceIndex) {
     }
     return proximityFinish(instanceIndex, c);
 }
+
+// Entry records, per frame (rt backend, BINDING_BLEND_BRICKS): word e is the offset of entry e's
+// record, which starts with the entry's contributor list as the CPU gathered it for the frame
+// (ENTRY_RECORD_LIST_WORDS words: count, overflow, ids; appendEntryRecord writes it); selective
+// Hybrid-B appends the brick of each primitive of the entry's BLAS (bricks.rint). The CPU runs
+// gatherContributors, the same code on the same data, so an intersection or a shading reads the
+// very list it would gather, without a proximity walk per ray.
+SHARED_CONST uint ENTRY_RECORD_LIST_WORDS = 2u + MAX_BLEND_CONTRIBUTORS;
+
+// (Shaders without resources.glsl, such as the GPU test kernels, have no record buffer.)
+#if defined(__cplusplus) || defined(MELDRT_RESOURCES_GLSL)
+SHARED_INLINE ContributorList entryRecordContributors(uint record) {
+    ContributorList list;
+    list.count = fetchBlendBrick(record);
+    list.overflow = fetchBlendBrick(record + 1u);
+    for (uint k = 0u; k < MAX_BLEND_CONTRIBUTORS; ++k) list.ids[k] = fetchBlendBrick(record + 2u + k);
+    return list;
+}
+#endif
+
+// Where a shader needs an entry's contributors: rt_common.glsl reads them from the entry
+// records; the compute backend (which gathers once per entry and ray) and C++ gather them.
+#ifndef MELDRT_ENTRY_CONTRIBUTORS
+#define MELDRT_ENTRY_CONTRIBUTORS(entry) gatherContributors(entry)
+#endif
 
 MELDRT_NAMESPACE_END
 

@@ -15,9 +15,9 @@
 
 // The contributors of SDF entry `entry` for shading its closest hit. A backend whose walk
 // already gathered them for that hit may define this first (compute: the list kept with
-// g_hybridHit), saving a second inlined proximity walk.
+// g_hybridHit), saving a second inlined proximity walk; rt reads its entry records.
 #ifndef MELDRT_SHADING_CONTRIBUTORS
-#define MELDRT_SHADING_CONTRIBUTORS(entry) gatherContributors(entry)
+#define MELDRT_SHADING_CONTRIBUTORS(entry) MELDRT_ENTRY_CONTRIBUTORS(entry)
 #endif
 
 MELDRT_NAMESPACE_BEGIN

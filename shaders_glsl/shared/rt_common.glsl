@@ -3,6 +3,8 @@
 #define MELDRT_RT_COMMON_GLSL
 
 #define MELDRT_RT_STAGE
+// Contributors come from the frame's entry records (proximity.h), written by the CPU.
+#define MELDRT_ENTRY_CONTRIBUTORS(entry) entryRecordContributors(fetchBlendBrick(entry))
 #include "resources.glsl"
 
 struct HitPayload {

@@ -38,7 +38,7 @@ SHARED_INLINE bool clipToSdfEntry(IN(GpuInstance) inst, float blendRadius, IN(Ra
     return tEnter <= tExit;
 }
 
-// On a hit, list is the entry's contributors (gatherContributors(entry)), for the shading.
+// On a hit, list is the entry's contributors (MELDRT_ENTRY_CONTRIBUTORS), for the shading.
 SHARED_INLINE bool intersectSdfEntryList(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
                                          OUT(float) tHit, OUT(ContributorList) list) {
     tHit = tMax;
@@ -48,7 +48,7 @@ SHARED_INLINE bool intersectSdfEntryList(IN(FrameConstants) fc, uint entry, IN(R
     float tEnter;
     float tExit;
     if (!clipToSdfEntry(inst, fc.blendRadius, worldRay, tMin, tMax, tEnter, tExit)) return false;
-    list = gatherContributors(entry);
+    list = MELDRT_ENTRY_CONTRIBUTORS(entry);
     return sphereTrace(worldRay, tEnter, tExit, list, fc.blendOperator, fc.blendRadius, (fc.flags & FRAME_FLAG_FINE_GRID) != 0u, tHit);
 }
 
@@ -72,7 +72,7 @@ SHARED_INLINE SurfacePoint sdfSurfaceList(IN(FrameConstants) fc, IN(Ray) ray, IN
 }
 
 SHARED_INLINE SurfacePoint sdfSurface(IN(FrameConstants) fc, IN(Ray) ray, IN(TriangleHit) hit) {
-    return sdfSurfaceList(fc, ray, hit, gatherContributors(hit.instanceIndex));
+    return sdfSurfaceList(fc, ray, hit, MELDRT_ENTRY_CONTRIBUTORS(hit.instanceIndex));
 }
 
 MELDRT_NAMESPACE_END

@@ -20,7 +20,7 @@ bool backendHybridTriangle(const Ray&, float, float, TriangleHit&) {
     throw std::logic_error("backendHybridTriangle: not available in the brick unit tests");
 }
 } // namespace
-// blendBrickContributors reads the rt backend's blend-brick buffer: here, the test's copy.
+// entryRecordContributors reads the rt backend's entry records: here, the test's copy.
 const std::vector<uint32_t>* gBlendBricks = nullptr;
 uint fetchBlendBrick(uint i) { return gBlendBricks->at(i); }
 } // namespace meldrt::gpu
@@ -269,7 +269,7 @@ TEST_CASE("selective brick storage shrinks with the blend regions, and stays exa
     CHECK(compared == ref.ownSlots);
 }
 
-TEST_CASE("a blend-brick record carries the entry's contributors as the shaders gather them", "[bricks]") {
+TEST_CASE("an entry record carries the entry's contributors as the shaders gather them", "[bricks]") {
     Scene scene = loadTestScene("scenes/default.json");
     SdfSceneData fields = coarseFields(scene);
     BrickSetData set = buildBrickSet(scene, fields.objects, fields.gridValues);
@@ -280,6 +280,13 @@ TEST_CASE("a blend-brick record carries the entry's contributors as the shaders 
     FrameData frame;
     BrickPlan plan = test::runCpuBrickFrame(scene, fields, set, scheduler, data, desc, &frame);
     REQUIRE(plan.contributors.size() == frame.entries.size());
+    // The renderer's own gathering (pipelines without a brick plan) gives the same lists.
+    std::vector<gpu::ContributorList> fromFrame = entryContributorLists(frame);
+    REQUIRE(fromFrame.size() == frame.entries.size());
+    for (uint32_t e = 0; e < frame.entries.size(); ++e) {
+        REQUIRE(fromFrame[e].count == plan.contributors[e].count);
+        for (uint32_t k = 0; k < fromFrame[e].count; ++k) CHECK(fromFrame[e].ids[k] == plan.contributors[e].ids[k]);
+    }
     CpuSdfData proximity{{}, {}, frame.proximity, frame.entryBounds};
     CpuSdfData::Bind bind(proximity);
     std::vector<uint32_t> buffer(frame.entries.size(), 0u);
@@ -299,19 +306,19 @@ TEST_CASE("a blend-brick record carries the entry's contributors as the shaders 
         blending += gathered.count > 1 ? 1 : 0;
         for (uint32_t b = 0; b < e + 3; ++b) bricks[e].push_back(1000u * e + b);
         buffer[e] = uint32_t(buffer.size());
-        appendBlendBrickRecord(buffer, kept, bricks[e]);
+        appendEntryRecord(buffer, kept, bricks[e]);
     }
     REQUIRE(procedural > 0);
     CHECK(blending > 0); // the default scene blends: lists longer than the entry itself
     gpu::gBlendBricks = &buffer;
     for (uint32_t e = 0; e < frame.entries.size(); ++e) {
         if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
-        gpu::ContributorList read = gpu::blendBrickContributors(buffer[e]);
+        gpu::ContributorList read = gpu::entryRecordContributors(buffer[e]);
         CHECK(read.count == plan.contributors[e].count);
         CHECK(read.overflow == plan.contributors[e].overflow);
         for (uint32_t k = 0; k < gpu::MAX_BLEND_CONTRIBUTORS; ++k) CHECK(read.ids[k] == plan.contributors[e].ids[k]);
         for (uint32_t p = 0; p < bricks[e].size(); ++p)
-            CHECK(buffer.at(buffer[e] + gpu::BLEND_BRICK_LIST_WORDS + p) == bricks[e][p]);
+            CHECK(buffer.at(buffer[e] + gpu::ENTRY_RECORD_LIST_WORDS + p) == bricks[e][p]);
     }
     gpu::gBlendBricks = nullptr;
 }
