@@ -90,6 +90,28 @@ FrameRun runFrames(const Scene& scene, const SdfSceneData& fields, const BrickSe
     return run;
 }
 
+// A scene's coarse fields and brick set, with a scheduler and its CPU slot storage: selective
+// Hybrid-B frames through frame() (not copyable: the scheduler and storage point at the set).
+struct SelectiveBricks {
+    explicit SelectiveBricks(const Scene& scene)
+        : fields(coarseFields(scene)), set(buildBrickSet(scene, fields.objects, fields.gridValues)), scheduler(set),
+          desc{scene.render.width, scene.render.height, 0.0f, PipelineKind::HybridB} {
+        data.set = &set;
+    }
+    SelectiveBricks(const SelectiveBricks&) = delete;
+    SelectiveBricks& operator=(const SelectiveBricks&) = delete;
+    BrickPlan frame(const Scene& scene, BrickScheduler& sch, CpuBrickData& d, FrameData* out = nullptr) {
+        return test::runCpuBrickFrame(scene, fields, set, sch, d, desc, out);
+    }
+    BrickPlan frame(const Scene& scene, FrameData* out = nullptr) { return frame(scene, scheduler, data, out); }
+
+    SdfSceneData fields;
+    BrickSetData set;
+    BrickScheduler scheduler;
+    CpuBrickData data;
+    FrameDesc desc;
+};
+
 } // namespace
 
 TEST_CASE("brick set covers every voxel with a zero crossing and the padded band", "[bricks]") {
@@ -229,32 +251,24 @@ TEST_CASE("selective brick storage shrinks with the blend regions, and stays exa
     Scene together = loadTestScene("scenes/default.json");
     Scene apart = together;
     for (size_t i = 0; i < apart.instances.size(); ++i) apart.instances[i].position.x += 3.0f * float(i);
-    SdfSceneData fields = coarseFields(together);
-    BrickSetData set = buildBrickSet(together, fields.objects, fields.gridValues);
-    BrickScheduler scheduler(set);
-    CpuBrickData data;
-    data.set = &set;
-    FrameDesc desc{together.render.width, together.render.height, 0.0f, PipelineKind::HybridB};
-    auto frameOf = [&](const Scene& s, BrickScheduler& sch, CpuBrickData& d, FrameData* f) {
-        return test::runCpuBrickFrame(s, fields, set, sch, d, desc, f);
-    };
-    BrickPlan first = frameOf(together, scheduler, data, nullptr);
+    SelectiveBricks bricks(together);
+    BrickPlan first = bricks.frame(together);
     INFO("slots together " << first.slotCount << ", bricks " << first.bricksTotal);
     REQUIRE(first.slotCount >= BrickScheduler::kCompactMinSlots);
     CHECK(first.ownSlots < first.bricksTotal); // only region bricks have slots
-    BrickPlan second = frameOf(apart, scheduler, data, nullptr);
+    BrickPlan second = bricks.frame(apart);
     CHECK(second.ownSlots == 0); // nothing blends: no brick exists
     CHECK(!second.compacted);
-    BrickPlan third = frameOf(apart, scheduler, data, nullptr);
+    BrickPlan third = bricks.frame(apart);
     CHECK(third.compacted);
     CHECK(third.slotCount <= 1);
     // Together again, after the compaction: every (instance, brick) reads what a fresh scheduler computes.
     FrameData frameA, frameB;
-    BrickPlan again = frameOf(together, scheduler, data, &frameA);
-    BrickScheduler fresh(set);
+    BrickPlan again = bricks.frame(together, &frameA);
+    BrickScheduler fresh(bricks.set);
     CpuBrickData freshData;
-    freshData.set = &set;
-    BrickPlan ref = frameOf(together, fresh, freshData, &frameB);
+    freshData.set = &bricks.set;
+    BrickPlan ref = bricks.frame(together, fresh, freshData, &frameB);
     REQUIRE(again.slotTable.size() == ref.slotTable.size());
     uint32_t compared = 0;
     for (size_t k = 0; k < ref.slotTable.size(); ++k) {
@@ -263,7 +277,7 @@ TEST_CASE("selective brick storage shrinks with the blend regions, and stays exa
         if (none) continue;
         ++compared;
         for (uint32_t w = 0; w < gpu::BRICK_SLOT_WORDS; ++w)
-            REQUIRE(data.words[size_t(again.slotTable[k]) * gpu::BRICK_SLOT_WORDS + w] ==
+            REQUIRE(bricks.data.words[size_t(again.slotTable[k]) * gpu::BRICK_SLOT_WORDS + w] ==
                     freshData.words[size_t(ref.slotTable[k]) * gpu::BRICK_SLOT_WORDS + w]);
     }
     CHECK(compared == ref.ownSlots);
@@ -271,14 +285,9 @@ TEST_CASE("selective brick storage shrinks with the blend regions, and stays exa
 
 TEST_CASE("an entry record carries the entry's contributors as the shaders gather them", "[bricks]") {
     Scene scene = loadTestScene("scenes/default.json");
-    SdfSceneData fields = coarseFields(scene);
-    BrickSetData set = buildBrickSet(scene, fields.objects, fields.gridValues);
-    BrickScheduler scheduler(set);
-    CpuBrickData data;
-    data.set = &set;
-    FrameDesc desc{scene.render.width, scene.render.height, 0.0f, PipelineKind::HybridB};
+    SelectiveBricks fixture(scene);
     FrameData frame;
-    BrickPlan plan = test::runCpuBrickFrame(scene, fields, set, scheduler, data, desc, &frame);
+    BrickPlan plan = fixture.frame(scene, &frame);
     REQUIRE(plan.contributors.size() == frame.entries.size());
     // The renderer's own gathering (pipelines without a brick plan) gives the same lists.
     std::vector<gpu::ContributorList> fromFrame = entryContributorLists(frame);
