@@ -636,14 +636,9 @@ std::vector<gpu::GpuBlendRegion> BlendRegionFinder::find(const FrameData& frame,
                                                          std::vector<uint32_t>& cells, uint32_t depth,
                                                          BlendRegionStats* stats) const {
     auto start = std::chrono::steady_clock::now();
-    // Contributor lists exactly as the shaders gather them.
-    std::vector<gpu::ContributorList> lists(frame.entries.size());
-    {
-        CpuSdfData proximity{{}, {}, frame.proximity, frame.entryBounds};
-        CpuSdfData::Bind bind(proximity);
-        for (uint32_t e = 0; e < frame.entries.size(); ++e)
-            if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL) lists[e] = gpu::gatherContributors(e);
-    }
+    // Contributor lists exactly as the shaders gather them (prepareFrame).
+    const std::vector<gpu::ContributorList>& lists = frame.contributors;
+    if (lists.size() != frame.entries.size()) throw Error("blend regions: the frame has no contributor lists");
     if (cache_.size() < frame.entries.size()) cache_.resize(frame.entries.size());
     // Entries are independent: split them over the hardware threads, each writing its own
     // entries' results (the cache was sized above, so no thread resizes it).

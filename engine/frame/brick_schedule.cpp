@@ -72,13 +72,11 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     instances_.resize(scene.instances.size());
     baseSlot_.resize(set_->bricks.size(), kNoSlot);
 
-    // Contributor lists as the shaders gather them.
-    CpuSdfData proximity{{}, {}, frame.proximity, frame.entryBounds};
-    CpuSdfData::Bind bind(proximity);
+    // Contributor lists as the shaders gather them (prepareFrame).
+    if (frame.contributors.size() != frame.entries.size()) throw Error("BrickScheduler: the frame has no contributor lists");
 
     BrickPlan plan;
     plan.compacted = compacted;
-    plan.contributors.assign(frame.entries.size(), gpu::ContributorList{});
     std::vector<bool> moved(scene.instances.size(), false);
     for (size_t e = 0; e < frame.entries.size(); ++e) {
         if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
@@ -89,10 +87,9 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     // candidates, and the region test (findBricks) keeps those where the blend can move the
     // surface. Entries are tested in batches on all hardware threads; a batch at a time, so a
     // scene over the slot budget stops soon after the first instance past it.
-    // Per entry of the batch: its contributors and, per brick, the list entries whose padded
+    // Per entry of the batch, per brick, the list entries (frame.contributors) whose padded
     // boxes reach the brick (bit k: list entry k; bit 0, the entry itself, always), computed
     // once and used by the region test and the work lists alike.
-    std::vector<gpu::ContributorList> lists;
     std::vector<std::vector<uint8_t>> reaches;
     auto reachOf = [&](uint32_t e, const gpu::ContributorList& list, std::vector<uint8_t>& reach) {
         const gpu::GpuInstance& entry = frame.entries[e];
@@ -113,15 +110,13 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     auto testBatch = [&](uint32_t begin, uint32_t end) {
         keeps.assign(end - begin, {});
         masks.assign(end - begin, {});
-        lists.assign(end - begin, {});
         reaches.assign(end - begin, {});
         std::vector<std::vector<Aabb>> boxes(end - begin);
         for (uint32_t e = begin; e < end; ++e) {
             const gpu::GpuInstance& entry = frame.entries[e];
             if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
             const gpu::GpuBrickObject& bo = set_->objects[entry.objectIndex];
-            gpu::ContributorList& list = lists[e - begin];
-            list = gpu::gatherContributors(e);
+            const gpu::ContributorList& list = frame.contributors[e];
             std::vector<uint8_t>& reach = reaches[e - begin];
             reachOf(e, list, reach);
             std::vector<uint8_t>& keep = keeps[e - begin];
@@ -141,7 +136,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             const gpu::GpuInstance& entry = frame.entries[e];
             if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) return;
             float band = brickRootBand(set_->objects[entry.objectIndex], entry.scale);
-            regions->findBricks(frame, e, lists[e - begin], band, boxes[e - begin], BlendRegionFinder::kBrickLevels, stats[w],
+            regions->findBricks(frame, e, frame.contributors[e], band, boxes[e - begin], BlendRegionFinder::kBrickLevels, stats[w],
                                 keeps[e - begin], masks[e - begin]);
         });
         for (const BlendRegionStats& w : stats) {
@@ -166,15 +161,10 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             batchEnd = uint32_t(std::min<size_t>(frame.entries.size(), size_t(e) + kRegionBatch));
             testBatch(batchBegin, batchEnd);
         }
-        // The thesis's schemes have no batch: their lists and reaches are computed here.
-        gpu::ContributorList ownList;
+        // The thesis's schemes have no batch: their reaches are computed here.
+        const gpu::ContributorList& list = frame.contributors[e];
         std::vector<uint8_t> ownReach;
-        if (!selective) {
-            ownList = gpu::gatherContributors(e);
-            reachOf(e, ownList, ownReach);
-        }
-        const gpu::ContributorList& list = selective ? lists[e - batchBegin] : ownList;
-        plan.contributors[e] = list;
+        if (!selective) reachOf(e, list, ownReach);
         const std::vector<uint8_t>& reach = selective ? reaches[e - batchBegin] : ownReach;
         for (uint32_t b = 0; b < bo.brickCount; ++b) {
             gpu::GpuBrickWork w{};

@@ -22,7 +22,6 @@
 
 #include "frame/frame_setup.h"
 #include "sdf/brick_set.h"
-#include "shared/proximity.h"
 
 #include <cstdint>
 #include <string>
@@ -38,10 +37,6 @@ struct BrickPlan {
     uint32_t ownSlots = 0;                  // slots in use that are not base slots
     BlendRegionStats regionStats;           // selective frames: the region search of this plan
     bool compacted = false;                 // slots were renumbered from 0: all in use are refreshed
-    // Per entry, its contributors as the shaders gather them (gatherContributors), for the
-    // procedural entries of every frame; count 0 for the others. The rt trace reads them from
-    // the entry records (frame_setup.h) instead of walking the proximity BVH per brick and pixel.
-    std::vector<gpu::ContributorList> contributors;
 };
 
 class BrickScheduler {

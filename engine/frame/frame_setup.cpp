@@ -168,6 +168,7 @@ FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, cons
     }
     auto t0 = std::chrono::steady_clock::now();
     frame.proximity = buildProximityBvh(paddedBoxes, proceduralIds);
+    frame.contributors = entryContributorLists(frame);
     auto t1 = std::chrono::steady_clock::now();
     frame.proximityMs = std::chrono::duration<double, std::milli>(t1 - t0).count();
     std::vector<uint32_t> slots; // instance-BVH primitive -> entry, or region | ENTRY_REGION_BIT

@@ -88,6 +88,9 @@ struct FrameData {
     InstanceBvh entryBvh;
     std::vector<gpu::GpuBox> entryBounds; // padded world bounds of procedural entries (empty otherwise)
     ProximityBvh proximity;               // over the procedural entries' padded bounds
+    // Per entry, its contributors as the shaders gather them (entryContributorLists): the one
+    // list per frame that the region search, the brick scheduler and rt's entry records use.
+    std::vector<gpu::ContributorList> contributors;
     // Selective scheme: the blend regions. The instance BVH then holds the non-procedural
     // entries and the regions (slots with ENTRY_REGION_BIT), and the TLAS one world-space BLAS
     // of the region boxes; procedural entries only carry fields and contributors.
@@ -95,7 +98,7 @@ struct FrameData {
     std::vector<uint32_t> regionCells; // their cell masks (GpuBlendRegion::cellMasks)
     BlendRegionStats regionStats;
     double instanceBvhMs = 0.0;           // host time of the two builds, for the benchmark
-    double proximityMs = 0.0;
+    double proximityMs = 0.0;             // the proximity BVH and the contributor lists
 };
 
 gpu::FrameConstants makeFrameConstants(const Scene& scene, const FrameDesc& desc);

@@ -280,17 +280,14 @@ struct Renderer::Impl {
         return p.get();
     }
 
-    // rt: the frame's entry records (proximity.h): each procedural entry's contributors, gathered
-    // here once per frame (or taken from the brick plan, which gathered them), so no ray walks
-    // the proximity BVH. Selective Hybrid-B: each procedural entry's BLAS holds only its slotted
-    // bricks, and its record maps its primitives back to bricks (bricks.rint).
+    // rt: the frame's entry records (proximity.h): each procedural entry's contributors
+    // (frame.contributors, gathered once per frame), so no ray walks the proximity BVH.
+    // Selective Hybrid-B (plan): each procedural entry's BLAS holds only its slotted bricks, and
+    // its record maps its primitives back to bricks (bricks.rint).
     void updateEntryRecords(const FrameData& frame, const BrickPlan* plan) {
         if (!rt) return;
         auto t0 = std::chrono::steady_clock::now();
         bool selectiveBricks = plan && (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) != 0;
-        std::vector<gpu::ContributorList> gathered;
-        if (!plan) gathered = entryContributorLists(frame);
-        const std::vector<gpu::ContributorList>& contributors = plan ? plan->contributors : gathered;
         if (selectiveBricks) {
             entryBrickBlases.resize(frame.entries.size());
             entryBrickSlotted.resize(frame.entries.size());
@@ -319,7 +316,7 @@ struct Renderer::Impl {
                 }
             }
             records[e] = uint32_t(records.size());
-            appendEntryRecord(records, contributors.at(e), slotted);
+            appendEntryRecord(records, frame.contributors.at(e), slotted);
         }
         if (records != entryRecords) { // static frames keep theirs: no upload
             // Hybrid-B's count as brick data (they hold its brick lists); the others' are

@@ -287,15 +287,8 @@ TEST_CASE("an entry record carries the entry's contributors as the shaders gathe
     Scene scene = loadTestScene("scenes/default.json");
     SelectiveBricks fixture(scene);
     FrameData frame;
-    BrickPlan plan = fixture.frame(scene, &frame);
-    REQUIRE(plan.contributors.size() == frame.entries.size());
-    // The renderer's own gathering (pipelines without a brick plan) gives the same lists.
-    std::vector<gpu::ContributorList> fromFrame = entryContributorLists(frame);
-    REQUIRE(fromFrame.size() == frame.entries.size());
-    for (uint32_t e = 0; e < frame.entries.size(); ++e) {
-        REQUIRE(fromFrame[e].count == plan.contributors[e].count);
-        for (uint32_t k = 0; k < fromFrame[e].count; ++k) CHECK(fromFrame[e].ids[k] == plan.contributors[e].ids[k]);
-    }
+    fixture.frame(scene, &frame);
+    REQUIRE(frame.contributors.size() == frame.entries.size());
     CpuSdfData proximity{{}, {}, frame.proximity, frame.entryBounds};
     CpuSdfData::Bind bind(proximity);
     std::vector<uint32_t> buffer(frame.entries.size(), 0u);
@@ -303,12 +296,12 @@ TEST_CASE("an entry record carries the entry's contributors as the shaders gathe
     uint32_t procedural = 0, blending = 0;
     for (uint32_t e = 0; e < frame.entries.size(); ++e) {
         if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) {
-            CHECK(plan.contributors[e].count == 0);
+            CHECK(frame.contributors[e].count == 0);
             continue;
         }
         ++procedural;
         gpu::ContributorList gathered = gpu::gatherContributors(e);
-        const gpu::ContributorList& kept = plan.contributors[e];
+        const gpu::ContributorList& kept = frame.contributors[e];
         REQUIRE(kept.count == gathered.count);
         CHECK(kept.overflow == gathered.overflow);
         for (uint32_t k = 0; k < gpu::MAX_BLEND_CONTRIBUTORS; ++k) CHECK(kept.ids[k] == gathered.ids[k]);
@@ -323,9 +316,9 @@ TEST_CASE("an entry record carries the entry's contributors as the shaders gathe
     for (uint32_t e = 0; e < frame.entries.size(); ++e) {
         if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
         gpu::ContributorList read = gpu::entryRecordContributors(buffer[e]);
-        CHECK(read.count == plan.contributors[e].count);
-        CHECK(read.overflow == plan.contributors[e].overflow);
-        for (uint32_t k = 0; k < gpu::MAX_BLEND_CONTRIBUTORS; ++k) CHECK(read.ids[k] == plan.contributors[e].ids[k]);
+        CHECK(read.count == frame.contributors[e].count);
+        CHECK(read.overflow == frame.contributors[e].overflow);
+        for (uint32_t k = 0; k < gpu::MAX_BLEND_CONTRIBUTORS; ++k) CHECK(read.ids[k] == frame.contributors[e].ids[k]);
         for (uint32_t p = 0; p < bricks[e].size(); ++p)
             CHECK(buffer.at(buffer[e] + gpu::ENTRY_RECORD_LIST_WORDS + p) == bricks[e][p]);
     }
