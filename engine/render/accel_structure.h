@@ -42,6 +42,46 @@ AccelerationStructure buildProceduralBlas(Context& ctx, const Aabb& box);
 // A procedural BLAS over several AABBs (Hybrid-B: an object's candidate bricks; primitive i is box i).
 AccelerationStructure buildProceduralBlas(Context& ctx, const std::vector<Aabb>& boxes);
 
+// Builds recorded into a command buffer of the caller's (the frame's), so that they can read
+// inputs that earlier commands in it write (selective Hybrid-B's brick boxes) and later commands
+// can read them (the TLAS over those BLASes, the trace). queue() creates each structure at once,
+// so its address is known before the build runs; record() records every queued build in one
+// call (they may run in parallel, each with its own part of one scratch buffer) and empties the
+// queue. The scratch buffer is kept for the next frame; the caller waits for each submission.
+class DeferredBuilds {
+public:
+    explicit DeferredBuilds(Context& ctx) : ctx_(&ctx) {}
+    // geometry: its data addresses must stay valid until the command buffer has run.
+    AccelerationStructure queue(VkAccelerationStructureTypeKHR type, const VkAccelerationStructureGeometryKHR& geometry,
+                                const VkAccelerationStructureBuildRangeInfoKHR& range);
+    bool empty() const { return items_.empty(); }
+    size_t size() const { return items_.size(); }
+    void record(VkCommandBuffer cmd);
+    // Drops what is queued (a frame that failed before recording it).
+    void clear() {
+        items_.clear();
+        scratchBytes_ = 0;
+    }
+    Context& context() const { return *ctx_; }
+
+private:
+    struct Item {
+        VkAccelerationStructureTypeKHR type;
+        VkAccelerationStructureKHR target;
+        VkAccelerationStructureGeometryKHR geometry;
+        VkAccelerationStructureBuildRangeInfoKHR range;
+        VkDeviceSize scratchOffset;
+    };
+    Context* ctx_;
+    std::vector<Item> items_;
+    VkDeviceSize scratchBytes_ = 0;
+    Buffer scratch_;
+};
+
+// A procedural BLAS over `count` AABBs of a device buffer, from AABB `first` on (object space,
+// VkAabbPositionsKHR), built when `builds` is recorded.
+AccelerationStructure queueProceduralBlas(DeferredBuilds& builds, const Buffer& aabbs, uint32_t first, uint32_t count);
+
 // One TLAS record: the entry's transform, mask and hit group, and the BLAS it places.
 struct TlasEntry {
     glm::mat4 worldFromObject;
@@ -54,5 +94,8 @@ struct TlasEntry {
 // pool, timestamps `firstQuery` and `firstQuery + 1` bracket the build on the GPU.
 AccelerationStructure buildTlas(Context& ctx, const std::vector<TlasEntry>& entries, Buffer& instanceBuffer,
                                 VkQueryPool timestamps = VK_NULL_HANDLE, uint32_t firstQuery = 0);
+// The same TLAS, built when `builds` is recorded (after the BLAS builds it reads, with a barrier
+// between them).
+AccelerationStructure queueTlas(DeferredBuilds& builds, const std::vector<TlasEntry>& entries, Buffer& instanceBuffer);
 
 } // namespace meldrt

@@ -24,6 +24,9 @@ constexpr uint32_t kProceduralHitGroup = 0;
 constexpr uint32_t kTriangleHitGroup = 1;
 // gpu::PIPELINE_* values: one specialised compute trace pipeline each.
 constexpr size_t kComputeTraceVariants = size_t(gpu::PIPELINE_HYBRID_B_SDF) + 1;
+// compute/brick_boxes.comp: its local size, and the most jobs one dispatch's x count reaches.
+constexpr uint32_t kBoxGroupSize = 64;
+constexpr uint32_t kMaxBoxJobs = 65535u * kBoxGroupSize;
 
 // Timestamp query slots: a begin/end pair per timed pass.
 enum TimestampSlot : uint32_t { kTlasBegin, kTlasEnd, kBricksBegin, kBricksEnd, kTraceBegin, kTraceEnd, kSlotCount };
@@ -53,11 +56,18 @@ struct Renderer::Impl {
     std::unique_ptr<BrickSetData> brickSet;
     std::unique_ptr<BrickScheduler> brickScheduler;
     std::vector<AccelerationStructure> brickBlases; // per object (rt)
-    // Selective scheme (rt): per procedural entry, a BLAS of its slotted bricks alone, so a ray
-    // runs intersections only for the bricks that exist; rebuilt when the entry's slotted set
-    // changes. Address 0 (no slotted brick): an inactive TLAS instance.
+    // Selective scheme (rt): per procedural entry, a BLAS of its slotted bricks alone, each
+    // primitive clipped to its slot's surface box (brickSurfaceAabb), so a ray runs intersections
+    // only where a root can be. Rebuilt on the device when the entry's slotted set changes or one
+    // of its bricks is refreshed: compute/brick_boxes.comp writes the boxes (brickBoxAabbs, one
+    // job per primitive) after the update pass, and the builds read them in the same command
+    // buffer. Address 0 (no slotted brick): an inactive TLAS instance.
     std::vector<AccelerationStructure> entryBrickBlases;
     std::vector<std::vector<uint32_t>> entryBrickSlotted; // the slotted bricks each BLAS holds
+    Buffer brickBoxJobs, brickBoxAabbs;
+    std::vector<uint32_t> lastBoxJobs; // what brickBoxJobs holds (brickSnapshot)
+    uint32_t brickBoxJobCount = 0;
+    Pipeline brickBoxesPipeline;
     Buffer blendBricks;
     std::vector<uint32_t> entryRecords; // what blendBricks holds: the entry records (rt)
     Buffer blendCells; // the regions' cell masks
@@ -71,6 +81,9 @@ struct Renderer::Impl {
     // Per-frame data.
     Buffer entries, entryNodes, entryIndices, entryBounds, proximityNodes, proximityIndices, tlasInstances, output;
     AccelerationStructure tlas;
+    // Builds recorded into the frame's command buffer: the brick BLASes, then the TLAS over them.
+    DeferredBuilds blasBuilds{ctx}, tlasBuilds{ctx};
+    bool brickPassRecorded = false; // the frame ran the update or the box pass (timed together)
 
     DescriptorSetLayout setLayout;
     PipelineLayout pipelineLayout;
@@ -114,6 +127,8 @@ struct Renderer::Impl {
         blendRegions = makeStorageBuffer(ctx, std::vector<gpu::GpuBlendRegion>(1), MemoryCategory::Other);
         blendBricks = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
         blendCells = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
+        brickBoxJobs = makeStorageBuffer(ctx, std::vector<uint32_t>(1, 0u), MemoryCategory::Other);
+        brickBoxAabbs = makeStorageBuffer(ctx, std::vector<VkAabbPositionsKHR>(1), MemoryCategory::Other, extra);
         createPipelines();
         createTimestamps();
     }
@@ -250,6 +265,7 @@ struct Renderer::Impl {
         }
         brickUpdatePipeline = createComputePipeline(ctx, pipelineLayout.get(), spirv::compute_brick_update_comp);
         if (rt) {
+            brickBoxesPipeline = createComputePipeline(ctx, pipelineLayout.get(), spirv::compute_brick_boxes_comp);
             rtBrickPipeline = createRtPipeline(ctx, pipelineLayout.get(),
                 {&spirv::rt_raygen_rgen, {&spirv::rt_triangle_rmiss, &spirv::rt_shadow_rmiss},
                  &spirv::rt_triangle_rchit, &spirv::rt_bricks_rint, &spirv::rt_sdf_rchit});
@@ -288,10 +304,21 @@ struct Renderer::Impl {
         if (!rt) return;
         auto t0 = std::chrono::steady_clock::now();
         bool selectiveBricks = plan && (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) != 0;
+        blasBuilds.clear();
+        brickBoxJobCount = 0;
+        std::vector<uint8_t> refreshed(frame.entries.size(), 0); // entries with a brick refreshed this frame
         if (selectiveBricks) {
             entryBrickBlases.resize(frame.entries.size());
             entryBrickSlotted.resize(frame.entries.size());
+            for (const gpu::GpuBrickWork& w : plan->work)
+                if (w.entry < refreshed.size()) refreshed[w.entry] = 1;
         }
+        struct Rebuild {
+            size_t entry;
+            uint32_t first, count; // its jobs
+        };
+        std::vector<Rebuild> rebuilds;
+        std::vector<uint32_t> jobs{0u}; // brick_boxes.comp's: [count, (entry, brick) per job]
         std::vector<uint32_t> records(frame.entries.size(), 0); // per entry: offset of its record
         std::vector<uint32_t> slotted;
         for (size_t e = 0; e < frame.entries.size(); ++e) {
@@ -302,21 +329,36 @@ struct Renderer::Impl {
                 const gpu::GpuBrickObject& bo = brickSet->objects[entry.objectIndex];
                 for (uint32_t b = 0; b < bo.brickCount; ++b)
                     if (plan->slotTable[entry.brickSlotOffset + b] != gpu::NO_BLEND_REGION) slotted.push_back(b);
-                if (slotted != entryBrickSlotted[e] || (entryBrickBlases[e].address() == 0 && !slotted.empty())) {
+                // The surface boxes change with the values: a refreshed brick rebuilds its BLAS.
+                bool changed = slotted != entryBrickSlotted[e] || (entryBrickBlases[e].address() == 0 && !slotted.empty());
+                if (changed || (refreshed[e] && !slotted.empty())) {
                     entryBrickSlotted[e] = slotted;
                     entryBrickBlases[e] = AccelerationStructure{};
                     if (!slotted.empty()) {
-                        std::vector<Aabb> boxes(slotted.size());
-                        for (size_t k = 0; k < slotted.size(); ++k) {
-                            boxes[k].lo = brickSet->bricks[bo.firstBrick + slotted[k]].lo;
-                            boxes[k].hi = brickSet->bricks[bo.firstBrick + slotted[k]].hi;
+                        rebuilds.push_back({e, uint32_t(jobs.size() / 2), uint32_t(slotted.size())});
+                        for (uint32_t b : slotted) {
+                            jobs.push_back(uint32_t(e));
+                            jobs.push_back(b);
                         }
-                        entryBrickBlases[e] = buildProceduralBlas(ctx, boxes);
                     }
                 }
             }
             records[e] = uint32_t(records.size());
             appendEntryRecord(records, frame.contributors.at(e), slotted);
+        }
+        if (!rebuilds.empty()) {
+            brickBoxJobCount = uint32_t(jobs.size() / 2);
+            if (brickBoxJobCount > kMaxBoxJobs)
+                throw Error("Hybrid-B: " + std::to_string(brickBoxJobCount) + " slotted bricks to rebuild in one frame, more than " +
+                            std::to_string(kMaxBoxJobs) + " (one dispatch of the box pass)");
+            jobs[0] = brickBoxJobCount;
+            refillStorageBuffer(ctx, brickBoxJobs, jobs, MemoryCategory::BrickData);
+            lastBoxJobs = jobs;
+            VkDeviceSize bytes = VkDeviceSize(brickBoxJobCount) * sizeof(VkAabbPositionsKHR);
+            if (brickBoxAabbs.size() < bytes)
+                brickBoxAabbs = Buffer(ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | kAsInput, MemoryCategory::AccelStructures);
+            for (const Rebuild& r : rebuilds)
+                entryBrickBlases[r.entry] = queueProceduralBlas(blasBuilds, brickBoxAabbs, r.first, r.count);
         }
         if (records != entryRecords) { // static frames keep theirs: no upload
             // Hybrid-B's count as brick data (they hold its brick lists); the others' are
@@ -378,7 +420,8 @@ struct Renderer::Impl {
                 stats.regionBlasMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
             }
         }
-        if (rt) tlas = buildTlas(ctx, tlasEntries(frame), tlasInstances, timestamps.get(), kTlasBegin);
+        tlasBuilds.clear();
+        if (rt) tlas = queueTlas(tlasBuilds, tlasEntries(frame), tlasInstances);
         VkDeviceSize outBytes = VkDeviceSize(frame.constants.width) * frame.constants.height * sizeof(gpu::PixelAov);
         if (!output || output.size() < outBytes)
             output = Buffer(ctx, outBytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, MemoryCategory::Images, BufferMemory::HostVisible);
@@ -412,6 +455,8 @@ struct Renderer::Impl {
         buffers[gpu::BINDING_BRICK_WORK] = &brickWork;
         buffers[gpu::BINDING_BLEND_REGIONS] = &blendRegions;
         buffers[gpu::BINDING_BLEND_CELLS] = &blendCells;
+        buffers[gpu::BINDING_BRICK_BOX_JOBS] = &brickBoxJobs;
+        buffers[gpu::BINDING_BRICK_AABBS] = &brickBoxAabbs;
         VkDescriptorBufferInfo infos[gpu::BINDING_COUNT];
         std::vector<VkWriteDescriptorSet> writes;
         for (uint32_t b = 0; b < gpu::BINDING_COUNT; ++b) {
@@ -440,22 +485,38 @@ struct Renderer::Impl {
         vkUpdateDescriptorSets(ctx.device(), uint32_t(writes.size()), writes.data(), 0, nullptr);
     }
 
-    // The Hybrid-B update pass, then a barrier so the trace reads the new texels.
+    // The Hybrid-B update pass, then a barrier so the box pass and the trace read the new texels.
     void updateBricks(VkCommandBuffer cmd, const gpu::FrameConstants& fc, VkShaderStageFlags stages) {
-        if (timestamps) {
-            vkCmdResetQueryPool(cmd, timestamps.get(), kBricksBegin, 2);
-            vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, timestamps.get(), kBricksBegin);
-        }
         vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, brickUpdatePipeline.get());
         vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipelineLayout.get(), 0, 1, &set, 0, nullptr);
         vkCmdPushConstants(cmd, pipelineLayout.get(), stages, 0, sizeof(fc), &fc);
         vkCmdDispatch(cmd, brickWorkGroups[0], brickWorkGroups[1], 1);
-        if (timestamps) vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, timestamps.get(), kBricksEnd);
         VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
         b.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
         b.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
         vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, 0, 1, &b, 0,
                              nullptr, 0, nullptr);
+    }
+
+    // Selective Hybrid-B (rt): the box pass writes the surface boxes of the rebuilt entries'
+    // slotted bricks, then their BLASes are built from them.
+    void recordBrickBlases(VkCommandBuffer cmd, const gpu::FrameConstants& fc, VkShaderStageFlags stages) {
+        vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, brickBoxesPipeline.get());
+        vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipelineLayout.get(), 0, 1, &set, 0, nullptr);
+        vkCmdPushConstants(cmd, pipelineLayout.get(), stages, 0, sizeof(fc), &fc);
+        vkCmdDispatch(cmd, (brickBoxJobCount + kBoxGroupSize - 1) / kBoxGroupSize, 1, 1);
+        VkMemoryBarrier toBuild{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+        toBuild.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+        toBuild.dstAccessMask = VK_ACCESS_SHADER_READ_BIT; // how builds read their inputs
+        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR,
+                             0, 1, &toBuild, 0, nullptr, 0, nullptr);
+        blasBuilds.record(cmd);
+        VkMemoryBarrier built{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+        built.srcAccessMask = VK_ACCESS_ACCELERATION_STRUCTURE_WRITE_BIT_KHR;
+        built.dstAccessMask = VK_ACCESS_ACCELERATION_STRUCTURE_READ_BIT_KHR;
+        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR,
+                             VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR | VK_PIPELINE_STAGE_RAY_TRACING_SHADER_BIT_KHR,
+                             0, 1, &built, 0, nullptr, 0, nullptr);
     }
 
     void trace(const gpu::FrameConstants& fc) {
@@ -472,7 +533,29 @@ struct Renderer::Impl {
             barrier.dstAccessMask = VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_MEMORY_WRITE_BIT;
             vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, 0, 1,
                                  &barrier, 0, nullptr, 0, nullptr);
+            brickPassRecorded = brickWorkGroups[0] > 0 || brickBoxJobCount > 0;
+            if (brickPassRecorded && timestamps) {
+                vkCmdResetQueryPool(cmd, timestamps.get(), kBricksBegin, 2);
+                vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, timestamps.get(), kBricksBegin);
+            }
             if (brickWorkGroups[0] > 0) updateBricks(cmd, fc, stages);
+            if (brickBoxJobCount > 0) recordBrickBlases(cmd, fc, stages);
+            if (brickPassRecorded && timestamps)
+                vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, timestamps.get(), kBricksEnd);
+            if (rt) {
+                if (timestamps) {
+                    vkCmdResetQueryPool(cmd, timestamps.get(), kTlasBegin, 2);
+                    vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, timestamps.get(), kTlasBegin);
+                }
+                tlasBuilds.record(cmd);
+                if (timestamps)
+                    vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR, timestamps.get(), kTlasEnd);
+                VkMemoryBarrier built{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+                built.srcAccessMask = VK_ACCESS_ACCELERATION_STRUCTURE_WRITE_BIT_KHR;
+                built.dstAccessMask = VK_ACCESS_ACCELERATION_STRUCTURE_READ_BIT_KHR;
+                vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR,
+                                     VK_PIPELINE_STAGE_RAY_TRACING_SHADER_BIT_KHR, 0, 1, &built, 0, nullptr, 0, nullptr);
+            }
             if (timestamps) {
                 vkCmdResetQueryPool(cmd, timestamps.get(), kTraceBegin, 2);
                 vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, timestamps.get(), kTraceBegin);
@@ -578,7 +661,7 @@ void Renderer::renderFrameImpl(const FrameDesc& desc) {
         m.stats.gpuTimestamps = true;
         if (m.rt) m.stats.tlasBuildGpuMs = m.pairMs(kTlasBegin);
         m.stats.traceGpuMs = m.pairMs(kTraceBegin);
-        if (m.brickWorkGroups[0] > 0) m.stats.brickUpdateGpuMs = m.pairMs(kBricksBegin);
+        if (m.brickPassRecorded) m.stats.brickUpdateGpuMs = m.pairMs(kBricksBegin);
     }
 }
 
@@ -613,6 +696,11 @@ BrickSnapshot Renderer::brickSnapshot() const {
     m.brickWords.download(out.words.data(), out.words.size() * sizeof(uint32_t));
     out.active.resize(m.brickSlotCapacity);
     m.brickActive.download(out.active.data(), out.active.size() * sizeof(uint32_t));
+    if (m.rt && !m.lastBoxJobs.empty()) {
+        out.boxJobs = m.lastBoxJobs;
+        out.boxAabbs.resize(size_t(m.lastBoxJobs[0]) * 6);
+        m.brickBoxAabbs.download(out.boxAabbs.data(), out.boxAabbs.size() * sizeof(float));
+    }
     return out;
 }
 

@@ -37,6 +37,10 @@ struct BrickSnapshot {
     std::vector<uint32_t> slots;       // slot table of the last Hybrid-B frame (may hold a tail past it)
     std::vector<uint32_t> words;       // every slot's words (8-bit texel distances)
     std::vector<uint32_t> active;      // every slot's active word
+    // rt, selective scheme: the last box pass's jobs ([count, (entry, brick within its object)
+    // per job]) and the AABBs it wrote (6 floats a job); empty when no frame rebuilt a BLAS.
+    std::vector<uint32_t> boxJobs;
+    std::vector<float> boxAabbs;
 };
 
 // The budget request for rendering these frames on ctx (every pipeline they use, the largest size).

@@ -33,7 +33,10 @@ SHARED_CONST uint BINDING_BLEND_BRICKS = 24;  // rt: the entry records (proximit
                                                // then the records: its contributors, then for selective Hybrid-B the
                                                // brick (within its object) of each primitive of its BLAS
 SHARED_CONST uint BINDING_BLEND_CELLS = 25;   // uint: the blend regions' cell masks (GpuBlendRegion::cellMasks)
-SHARED_CONST uint BINDING_COUNT = 26;
+SHARED_CONST uint BINDING_BRICK_BOX_JOBS = 26; // rt, selective Hybrid-B: [count, then (entry, brick within its object) per
+                                               // BLAS primitive rebuilt this frame] (compute/brick_boxes.comp)
+SHARED_CONST uint BINDING_BRICK_AABBS = 27;    // ... and its output: one VkAabbPositionsKHR (6 floats) per job
+SHARED_CONST uint BINDING_COUNT = 28;
 
 // Far end of every primary and shadow ray (finite: both backends treat it the same way).
 SHARED_CONST float RAY_TMAX = 1.0e30f;

@@ -76,6 +76,27 @@ SHARED_INLINE void brickUnpackBox(uint word, OUT(uvec3) lo, OUT(uvec3) hi) {
     hi = uvec3((word >> 12u) & 15u, (word >> 16u) & 15u, (word >> 20u) & 15u);
 }
 
+// Selective Hybrid-B on rt: the object-space box of brick b that the BLAS gives the slot, from
+// its surface box and active word (both written by the update pass). A ray that misses it finds
+// no root in the slot (traceBrickSlot walks only the surface box), and without a root a
+// selective brick reports nothing, so culling rays to it changes no image. Padded by 1/16 voxel
+// against the rounding of the two ray transforms (the traversal's and the shader's). False when
+// no voxel can hold a root or the texels have one sign only (the brick never reports); lo and
+// hi are then the point b.lo (see compute/brick_boxes.comp).
+SHARED_INLINE bool brickSurfaceAabb(IN(GpuBrickObject) bo, IN(GpuBrick) b, uint boxWord, uint activeWord,
+                                    OUT(vec3) lo, OUT(vec3) hi) {
+    lo = b.lo;
+    hi = b.lo;
+    if (boxWord == BRICK_BOX_EMPTY || (activeWord & BRICK_ACTIVE_BIT) == 0u) return false;
+    uvec3 boxLo;
+    uvec3 boxHi;
+    brickUnpackBox(boxWord, boxLo, boxHi);
+    float pad = bo.voxelSize * (1.0f / 16.0f);
+    lo = b.lo + bo.voxelSize * vec3(boxLo) - vec3(pad);
+    hi = b.lo + bo.voxelSize * vec3(boxHi + uvec3(1u)) + vec3(pad);
+    return true;
+}
+
 // Texel `local` (0..9 per axis) of texel i of a slot (brickTexelIndex order).
 SHARED_INLINE uvec3 brickTexelLocal(uint i) {
     return uvec3(i % BRICK_TEXELS_PER_AXIS, (i / BRICK_TEXELS_PER_AXIS) % BRICK_TEXELS_PER_AXIS,

@@ -47,6 +47,12 @@ layout(set = 0, binding = BINDING_BLEND_REGIONS, scalar) MELDRT_READONLY buffer 
 layout(set = 0, binding = BINDING_BLEND_BRICKS, scalar) MELDRT_READONLY buffer BlendBrickBuffer { uint blendBricks[]; };
 layout(set = 0, binding = BINDING_BLEND_CELLS, scalar) MELDRT_READONLY buffer BlendCellBuffer { uint blendCells[]; };
 
+// Declared for the one pass that uses them, so the other shaders' SPIR-V does not change.
+#ifdef MELDRT_BRICK_BOXES_PASS
+layout(set = 0, binding = BINDING_BRICK_BOX_JOBS, scalar) readonly buffer BrickBoxJobBuffer { uint brickBoxJobs[]; };
+layout(set = 0, binding = BINDING_BRICK_AABBS, scalar) writeonly buffer BrickAabbBuffer { float brickAabbs[]; };
+#endif
+
 layout(push_constant, scalar) uniform PushConstants { FrameConstants frame; };
 
 BvhNode fetchInstanceNode(uint i) { return instanceNodes[i]; }

@@ -14,7 +14,9 @@
 
 #include <catch2/generators/catch_generators.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <map>
 
 using namespace meldrt;
 using namespace meldrt::test;
@@ -150,6 +152,72 @@ TEST_CASE("incremental brick updates on the GPU equal full ones; static frames r
         CompareTolerance tol;
         requireSimilar(incImage, fullImage, std::string("incremental-vs-full-") + toString(backend), tol);
     }
+}
+
+TEST_CASE("rt: the box pass gives each slotted brick its C++ surface AABB, for exactly the entries it rebuilds",
+          "[gpu][hybrid-b]") {
+    std::vector<BackendKind> backends = testBackends();
+    if (std::find(backends.begin(), backends.end(), BackendKind::RayTracing) == backends.end())
+        SKIP("no ray-tracing backend on this device");
+    Scene scene = animatedScene();
+    Context ctx({BackendKind::RayTracing, true});
+    Renderer renderer(ctx, scene);
+    GeometryBuffers geometry = buildGeometryBuffers(scene.meshes);
+    uint32_t checked = 0, inactive = 0, framesRebuilt = 0;
+    std::vector<uint32_t> previousJobs;
+    for (size_t f = 0; f < kTimes.size(); ++f) {
+        FrameDesc desc = frameAt(scene, kTimes[f], BrickUpdate::Incremental, HybridScheme::Selective);
+        renderer.renderFrame(desc);
+        BrickSnapshot s = renderer.brickSnapshot();
+        REQUIRE(!s.boxJobs.empty());
+        REQUIRE(s.boxAabbs.size() == size_t(s.boxJobs[0]) * 6);
+        if (f == 2) { // the repeated time: nothing refreshed, nothing rebuilt
+            CHECK(renderer.lastStats().bricksUpdated == 0);
+            CHECK(s.boxJobs == previousJobs);
+        } else {
+            ++framesRebuilt;
+        }
+        previousJobs = s.boxJobs;
+        FrameData frame = prepareFrame(scene, geometry, desc, &s.set->objectBounds);
+        // Slot-table offsets follow entry order and object brick counts (brick_schedule.cpp).
+        std::vector<uint32_t> offsets(frame.entries.size(), 0);
+        uint32_t offset = 0;
+        for (size_t e = 0; e < frame.entries.size(); ++e) {
+            if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
+            offsets[e] = offset;
+            offset += s.set->objects[frame.entries[e].objectIndex].brickCount;
+        }
+        // Each rebuilt entry's jobs are its slotted bricks, in order (its BLAS primitives).
+        std::map<uint32_t, std::vector<uint32_t>> jobsOf;
+        for (uint32_t j = 0; j < s.boxJobs[0]; ++j) jobsOf[s.boxJobs[1 + 2 * j]].push_back(s.boxJobs[2 + 2 * j]);
+        for (const auto& [e, locals] : jobsOf) {
+            REQUIRE(e < frame.entries.size());
+            const gpu::GpuBrickObject& bo = s.set->objects[frame.entries[e].objectIndex];
+            std::vector<uint32_t> slotted;
+            for (uint32_t b = 0; b < bo.brickCount; ++b)
+                if (s.slots[offsets[e] + b] != gpu::NO_BLEND_REGION) slotted.push_back(b);
+            CHECK(locals == slotted);
+        }
+        for (uint32_t j = 0; j < s.boxJobs[0]; ++j) {
+            uint32_t e = s.boxJobs[1 + 2 * j], local = s.boxJobs[2 + 2 * j];
+            const gpu::GpuBrickObject& bo = s.set->objects[frame.entries[e].objectIndex];
+            const gpu::GpuBrick& b = s.set->bricks[bo.firstBrick + local];
+            uint32_t slot = s.slots[offsets[e] + local];
+            REQUIRE(slot != gpu::NO_BLEND_REGION);
+            glm::vec3 lo, hi;
+            bool hasBox = gpu::brickSurfaceAabb(bo, b, s.words[size_t(slot) * gpu::BRICK_SLOT_WORDS + gpu::BRICK_BOX_WORD],
+                                                s.active[slot], lo, hi);
+            const float* g = &s.boxAabbs[size_t(j) * 6];
+            ++checked;
+            inactive += !hasBox; // then the point b.lo
+            float want[6] = {lo.x, lo.y, lo.z, hi.x, hi.y, hi.z};
+            for (int k = 0; k < 6; ++k) CHECK(std::abs(g[k] - want[k]) <= 1e-6f * std::max(1.0f, std::abs(want[k])));
+        }
+    }
+    CHECK(ctx.validationMessageCount() == 0);
+    INFO(checked << " boxes checked over " << framesRebuilt << " rebuilding frames, " << inactive << " inactive");
+    CHECK(checked > 500);
+    CHECK(framesRebuilt == kTimes.size() - 1);
 }
 
 TEST_CASE("brick storage is accounted as brick data and recalculated SDF", "[gpu][hybrid-b]") {

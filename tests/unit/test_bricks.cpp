@@ -30,6 +30,7 @@ uint fetchBlendBrick(uint i) { return gBlendBricks->at(i); }
 #include "../common/brick_test_util.h"
 
 #include <catch2/catch_test_macros.hpp>
+#include <glm/gtc/matrix_transform.hpp>
 
 #include <algorithm>
 #include <bit>
@@ -467,6 +468,81 @@ TEST_CASE("the surface box skips only voxels without a root: the trace finds the
     CHECK(hits > rays / 10);
     CHECK(clipped > 50);
     CHECK(empty > 0);
+}
+
+TEST_CASE("a selective brick's BLAS box holds every root the trace finds, and culls rays that find none", "[bricks]") {
+    // rt gives each slotted brick the AABB brickSurfaceAabb makes of its surface box: a ray that
+    // misses it must find no root (so culling it changes no image). Random spheres through a
+    // brick of an instance that is rotated, scaled and moved; rays in world space.
+    const float voxel = 1.0f / 64.0f;
+    gpu::GpuBrickObject bo{};
+    bo.voxelSize = voxel;
+    bo.ddaMaxSteps = uint32_t(gpu::BRICK_DDA_MAX_STEPS);
+    gpu::GpuBrick b{};
+    b.lo = glm::vec3(0.25f, -0.5f, 0.125f);
+    b.hi = b.lo + glm::vec3(voxel * float(gpu::BRICK_VOXELS));
+    gpu::GpuInstance inst{};
+    inst.scale = 1.7f;
+    inst.worldFromObject = glm::translate(glm::mat4(1.0f), glm::vec3(3.0f, -1.0f, 2.0f)) *
+                           glm::rotate(glm::mat4(1.0f), 0.7f, glm::normalize(glm::vec3(1.0f, 2.0f, -0.5f))) *
+                           glm::scale(glm::mat4(1.0f), glm::vec3(inst.scale));
+    inst.objectFromWorld = glm::inverse(inst.worldFromObject);
+    BrickSetData set;
+    CpuBrickData data;
+    data.set = &set;
+    data.words.assign(gpu::BRICK_SLOT_WORDS, 0u);
+    CpuBrickData::Bind bind(data);
+    std::mt19937 rng(17);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    const glm::vec3 centre = 0.5f * (b.lo + b.hi);
+    uint32_t rays = 0, hits = 0, culled = 0, inactive = 0, outside = 0, missedBox = 0;
+    for (int field = 0; field < 200; ++field) {
+        glm::vec3 c = centre + voxel * 14.0f * (glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
+        float r = voxel * (2.0f + 8.0f * u(rng));
+        std::vector<int> texels(gpu::BRICK_TEXELS);
+        bool negative = false, nonNegative = false;
+        for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i) {
+            texels[i] = gpu::brickQuantize((glm::length(b.lo + voxel * glm::vec3(gpu::brickTexelLocal(i)) - c) - r) / voxel);
+            (texels[i] < 0 ? negative : nonNegative) = true;
+        }
+        for (uint32_t i = 0; i < gpu::BRICK_TEXEL_WORDS; ++i)
+            data.words[i] = gpu::brickPackTexels(texels[4 * i], texels[4 * i + 1], texels[4 * i + 2], texels[4 * i + 3]);
+        data.words[gpu::BRICK_BOX_WORD] = brickSurfaceBox(texels);
+        uint32_t activeWord = negative && nonNegative ? gpu::BRICK_ACTIVE_BIT : 0u;
+        glm::vec3 lo, hi;
+        bool hasBox = gpu::brickSurfaceAabb(bo, b, data.words[gpu::BRICK_BOX_WORD], activeWord, lo, hi);
+        inactive += !hasBox;
+        for (int k = 0; k < 100; ++k) {
+            glm::vec3 target = b.lo + (b.hi - b.lo) * glm::vec3(u(rng), u(rng), u(rng));
+            glm::vec3 dirObject = glm::normalize(glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
+            gpu::Ray ray;
+            ray.origin = glm::vec3(inst.worldFromObject * glm::vec4(target - dirObject * (voxel * 20.0f), 1.0f));
+            ray.direction = glm::normalize(glm::vec3(inst.worldFromObject * glm::vec4(dirObject, 0.0f)));
+            for (bool entering : {false, true}) {
+                float t = 0.0f;
+                bool hit = gpu::traceBrickSlot(inst, bo, b, 0, ray, 0.0f, 10.0f, entering, t);
+                ++rays;
+                // The traversal's test: the object-space ray against the box.
+                gpu::Ray objectRay = gpu::transformRay(inst.objectFromWorld, ray);
+                float tEnter = 0.0f;
+                bool inBox = hasBox && gpu::intersectAabb(objectRay, gpu::bvhSafeInverse(objectRay.direction), lo, hi,
+                                                          0.0f, 10.0f, tEnter);
+                culled += !inBox;
+                if (!hit) continue;
+                ++hits;
+                glm::vec3 p = glm::vec3(inst.objectFromWorld * glm::vec4(ray.origin + t * ray.direction, 1.0f));
+                missedBox += !inBox;
+                outside += !hasBox || glm::any(glm::lessThan(p, lo)) || glm::any(glm::greaterThan(p, hi));
+            }
+        }
+    }
+    INFO(rays << " rays, " << hits << " hits, " << culled << " culled by the box; " << inactive << " of 200 bricks inactive");
+    CHECK(missedBox == 0);
+    CHECK(outside == 0);
+    CHECK(hits > rays / 10);
+    CHECK(inactive > 0);
+    // Tighter than the brick: rays through the brick that the box spares the intersection call.
+    CHECK(culled > rays / 10);
 }
 
 TEST_CASE("hybrid triangle reach: a triangle past it cannot change the composite", "[composition]") {
