@@ -182,8 +182,10 @@ void writeJson(const BenchReport& rep, const std::filesystem::path& file) {
     j["preset"] = o.preset;
     j["options"] = {{"counts", o.counts}, {"frames", o.frames}, {"warmup", o.warmup}, {"width", o.width},
                     {"height", o.height}, {"backend", o.backend}, {"time_step_s", o.timeStepS}};
-    j["frame_time_definition"] = "sum of GPU pass times (TLAS build + brick update + trace, from timestamp queries) "
-                                 "plus host instance-BVH and proximity-BVH builds; wall_ms is FrameStats::frameCpuMs";
+    j["frame_time_definition"] = "sum of GPU pass times (TLAS build + brick update + trace, from timestamp queries; "
+                                 "on rt the selective brick update includes the box pass and the brick BLAS builds) "
+                                 "plus host instance-BVH and proximity-BVH builds and the blend-region search with its "
+                                 "BLAS (rt); wall_ms is FrameStats::frameCpuMs";
     json devs = json::array();
     for (const DeviceLine& d : rep.devices)
         devs.push_back({{"backend", d.backend}, {"device", d.deviceName}, {"type", d.deviceType}, {"driver", d.driverName},
@@ -592,8 +594,9 @@ void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::file
     md << ". Scene: the grid scene (engine/scene/grid_scene.h): hybrid Suzanne (64^3 coarse SDF, 256^3 for "
           "SDF-only), blend radius 0.18, neighbours 0.09 apart at rest, triangle floor; animated: neighbouring "
           "columns oscillate in opposite phase (amplitude 0.063, period 2 s).\n\n";
-    md << "**Frame time** = GPU TLAS build + GPU brick update + GPU trace (timestamp queries) + host instance-BVH "
-          "build + host proximity-BVH build, per frame. **Wall** = FrameStats::frameCpuMs (whole renderFrame: "
+    md << "**Frame time** = GPU TLAS build + GPU brick update (on rt with the selective scheme including the box pass "
+          "and the brick BLAS builds) + GPU trace (timestamp queries) + host instance-BVH build + host proximity-BVH "
+          "build + host blend-region search and its BLAS (rt), per frame. **Wall** = FrameStats::frameCpuMs (whole renderFrame: "
           "host preparation, uploads, submissions and waits; readback excluded). FPS = 1000 / average frame time. "
           "Improvement = 1 - method / SDF-only.\n\n";
     for (const std::string& n : rep.notes) md << "Note: " << n << "\n\n";

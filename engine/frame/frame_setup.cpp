@@ -216,6 +216,10 @@ FrameData prepareFrame(const Scene& scene, const GeometryBuffers& geometry, cons
 
 std::vector<gpu::ContributorList> entryContributorLists(const FrameData& frame) {
     std::vector<gpu::ContributorList> lists(frame.entries.size(), gpu::ContributorList{});
+    // Triangle-only frames have no SDF entry: no threads to start (0.14 ms a frame).
+    bool any = std::any_of(frame.entries.begin(), frame.entries.end(),
+                           [](const gpu::GpuInstance& e) { return (e.mask & gpu::MASK_HYBRID_PROCEDURAL) != 0; });
+    if (!any) return lists;
     CpuSdfData proximity{{}, {}, frame.proximity, frame.entryBounds};
     parallelFor(0, uint32_t(frame.entries.size()), [&](unsigned, uint32_t e) {
         if ((frame.entries[e].mask & gpu::MASK_HYBRID_PROCEDURAL) == 0) return;

@@ -19,7 +19,9 @@ namespace meldrt {
 struct FrameStats {
     bool gpuTimestamps = false;     // false: the device has no timestamps, GPU times are 0
     double tlasBuildGpuMs = 0.0;    // instance-level structure: TLAS build (rt backend)
-    double brickUpdateGpuMs = 0.0;  // Hybrid-B brick update pass
+    // Hybrid-B brick update pass; on rt with the selective scheme also the box pass and the
+    // device builds of the entry brick BLASes it feeds (same command buffer, timed together)
+    double brickUpdateGpuMs = 0.0;
     double traceGpuMs = 0.0;        // ray tracing / compute trace of the frame
     double instanceBvhCpuMs = 0.0;  // instance BVH over the entries (both backends; compute traces it)
     double proximityCpuMs = 0.0;    // proximity BVH build over padded instance bounds
@@ -28,7 +30,9 @@ struct FrameStats {
     uint32_t bricksTotal = 0;       // Hybrid-B: bricks of all instances
     uint32_t bricksSlotted = 0;     // Hybrid-B: bricks with a slot of their own (base slots excluded)
     BlendRegionStats regions;       // selective scheme: the blend regions of the frame
-    double regionBlasMs = 0.0;      // selective scheme, rt: wall clock of the region BLAS build
+    // selective scheme, rt: wall clock of the region BLAS build (Hybrid-A), or of preparing the
+    // entry records and the brick BLASes' jobs (Hybrid-B, whose builds run on the device)
+    double regionBlasMs = 0.0;
 };
 
 // Hybrid-B state on the device after the last frame, read back for tests and tools.

@@ -35,8 +35,15 @@ SHARED_CONST uint BINDING_BLEND_BRICKS = 24;  // rt: the entry records (proximit
 SHARED_CONST uint BINDING_BLEND_CELLS = 25;   // uint: the blend regions' cell masks (GpuBlendRegion::cellMasks)
 SHARED_CONST uint BINDING_BRICK_BOX_JOBS = 26; // rt, selective Hybrid-B: [count, then (entry, brick within its object) per
                                                // BLAS primitive rebuilt this frame] (compute/brick_boxes.comp)
+// Seen only by C++ and the box pass: glslang emits every global constant (26 was there already,
+// BINDING_COUNT's old value), and new values in the other shaders' SPIR-V would make lavapipe
+// recompile them all (minutes for the compute trace).
+#if defined(__cplusplus) || defined(MELDRT_BRICK_BOXES_PASS)
 SHARED_CONST uint BINDING_BRICK_AABBS = 27;    // ... and its output: one VkAabbPositionsKHR (6 floats) per job
+#endif
+#ifdef __cplusplus
 SHARED_CONST uint BINDING_COUNT = 28;
+#endif
 
 // Far end of every primary and shadow ray (finite: both backends treat it the same way).
 SHARED_CONST float RAY_TMAX = 1.0e30f;
