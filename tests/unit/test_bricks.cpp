@@ -113,6 +113,46 @@ struct SelectiveBricks {
     FrameDesc desc;
 };
 
+// One brick of 9^3 voxels of 1/64 at `lo`, placed by `worldFromObject` (uniform `scale`), with
+// CPU slot storage for `slots` slots, for the trace tests that write a slot's texels by hand.
+struct HandBrick {
+    static constexpr float voxel = 1.0f / 64.0f;
+    HandBrick(const glm::vec3& lo, const glm::mat4& worldFromObject, float scale, uint32_t slots) {
+        bo.voxelSize = voxel;
+        bo.ddaMaxSteps = uint32_t(gpu::BRICK_DDA_MAX_STEPS);
+        b.lo = lo;
+        b.hi = lo + glm::vec3(voxel * float(gpu::BRICK_VOXELS));
+        inst.scale = scale;
+        inst.worldFromObject = worldFromObject;
+        inst.objectFromWorld = glm::inverse(worldFromObject);
+        data.set = &set;
+        data.words.assign(size_t(slots) * gpu::BRICK_SLOT_WORDS, 0u);
+    }
+    HandBrick(const HandBrick&) = delete;
+    HandBrick& operator=(const HandBrick&) = delete;
+    glm::vec3 centre() const { return 0.5f * (b.lo + b.hi); }
+    // The quantized texels of a sphere (object space).
+    std::vector<int> sphereTexels(const glm::vec3& c, float r) const {
+        std::vector<int> texels(gpu::BRICK_TEXELS);
+        for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i)
+            texels[i] = gpu::brickQuantize((glm::length(b.lo + voxel * glm::vec3(gpu::brickTexelLocal(i)) - c) - r) / voxel);
+        return texels;
+    }
+    // Writes texels and a box word to a slot.
+    void writeSlot(uint32_t slot, const std::vector<int>& texels, uint32_t boxWord) {
+        uint32_t* w = &data.words[size_t(slot) * gpu::BRICK_SLOT_WORDS];
+        for (uint32_t i = 0; i < gpu::BRICK_TEXEL_WORDS; ++i)
+            w[i] = gpu::brickPackTexels(texels[4 * i], texels[4 * i + 1], texels[4 * i + 2], texels[4 * i + 3]);
+        w[gpu::BRICK_BOX_WORD] = boxWord;
+    }
+
+    gpu::GpuBrickObject bo{};
+    gpu::GpuBrick b{};
+    gpu::GpuInstance inst{};
+    BrickSetData set;
+    CpuBrickData data;
+};
+
 } // namespace
 
 TEST_CASE("brick set covers every voxel with a zero crossing and the padded band", "[bricks]") {
@@ -410,50 +450,31 @@ TEST_CASE("the trace's brick gradient and corner reads follow the stored distanc
 TEST_CASE("the surface box skips only voxels without a root: the trace finds the same hits", "[bricks]") {
     // Bricks of random spheres through a 9^3-voxel brick at the origin; each ray is traced with the
     // slot's surface box and again with a box of the whole brick.
-    const float voxel = 1.0f / 64.0f;
-    gpu::GpuBrickObject bo{};
-    bo.voxelSize = voxel;
-    bo.ddaMaxSteps = uint32_t(gpu::BRICK_DDA_MAX_STEPS);
-    gpu::GpuBrick b{};
-    b.lo = glm::vec3(0.0f);
-    b.hi = glm::vec3(voxel * float(gpu::BRICK_VOXELS));
-    gpu::GpuInstance inst{};
-    inst.worldFromObject = glm::mat4(1.0f);
-    inst.objectFromWorld = glm::mat4(1.0f);
-    inst.scale = 1.0f;
-    BrickSetData set;
-    CpuBrickData data;
-    data.set = &set;
-    data.words.assign(size_t(2) * gpu::BRICK_SLOT_WORDS, 0u);
-    CpuBrickData::Bind bind(data);
+    HandBrick fx(glm::vec3(0.0f), glm::mat4(1.0f), 1.0f, 2);
+    const float voxel = HandBrick::voxel;
+    CpuBrickData::Bind bind(fx.data);
     std::mt19937 rng(11);
     std::uniform_real_distribution<float> u(0.0f, 1.0f);
-    const glm::vec3 centre = 0.5f * (b.lo + b.hi);
     uint32_t hits = 0, rays = 0, clipped = 0, empty = 0, mismatches = 0;
     for (int field = 0; field < 200; ++field) {
-        glm::vec3 c = centre + voxel * 12.0f * (glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
+        glm::vec3 c = fx.centre() + voxel * 12.0f * (glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
         float r = voxel * (3.0f + 8.0f * u(rng));
-        std::vector<int> texels(gpu::BRICK_TEXELS);
-        for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i)
-            texels[i] = gpu::brickQuantize((glm::length(b.lo + voxel * glm::vec3(gpu::brickTexelLocal(i)) - c) - r) / voxel);
-        for (uint32_t i = 0; i < gpu::BRICK_TEXEL_WORDS; ++i)
-            data.words[i] = data.words[gpu::BRICK_SLOT_WORDS + i] =
-                gpu::brickPackTexels(texels[4 * i], texels[4 * i + 1], texels[4 * i + 2], texels[4 * i + 3]);
+        std::vector<int> texels = fx.sphereTexels(c, r);
         uint32_t box = brickSurfaceBox(texels);
-        data.words[gpu::BRICK_BOX_WORD] = box;                                                       // slot 0: its box
-        data.words[gpu::BRICK_SLOT_WORDS + gpu::BRICK_BOX_WORD] = gpu::brickPackBox(glm::uvec3(0), glm::uvec3(8)); // slot 1: all
+        fx.writeSlot(0, texels, box);                                                   // slot 0: its box
+        fx.writeSlot(1, texels, gpu::brickPackBox(glm::uvec3(0), glm::uvec3(8))); // slot 1: all
         empty += box == gpu::BRICK_BOX_EMPTY;
         clipped += box != gpu::BRICK_BOX_EMPTY && box != gpu::brickPackBox(glm::uvec3(0), glm::uvec3(8));
         for (int k = 0; k < 100; ++k) {
-            glm::vec3 target = b.lo + (b.hi - b.lo) * glm::vec3(u(rng), u(rng), u(rng));
+            glm::vec3 target = fx.b.lo + (fx.b.hi - fx.b.lo) * glm::vec3(u(rng), u(rng), u(rng));
             glm::vec3 dir = glm::normalize(glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
             gpu::Ray ray;
             ray.origin = target - dir * (voxel * 20.0f);
             ray.direction = dir;
             for (bool entering : {false, true}) {
                 float tBox = 0.0f, tAll = 0.0f;
-                bool hitBox = gpu::traceBrickSlot(inst, bo, b, 0, ray, 0.0f, 1.0f, entering, tBox);
-                bool hitAll = gpu::traceBrickSlot(inst, bo, b, 1, ray, 0.0f, 1.0f, entering, tAll);
+                bool hitBox = gpu::traceBrickSlot(fx.inst, fx.bo, fx.b, 0, ray, 0.0f, 1.0f, entering, tBox);
+                bool hitAll = gpu::traceBrickSlot(fx.inst, fx.bo, fx.b, 1, ray, 0.0f, 1.0f, entering, tAll);
                 ++rays;
                 hits += hitAll;
                 if (hitBox != hitAll || (hitAll && std::abs(tBox - tAll) > 1e-6f)) {
@@ -474,63 +495,48 @@ TEST_CASE("a selective brick's BLAS box holds every root the trace finds, and cu
     // rt gives each slotted brick the AABB brickSurfaceAabb makes of its surface box: a ray that
     // misses it must find no root (so culling it changes no image). Random spheres through a
     // brick of an instance that is rotated, scaled and moved; rays in world space.
-    const float voxel = 1.0f / 64.0f;
-    gpu::GpuBrickObject bo{};
-    bo.voxelSize = voxel;
-    bo.ddaMaxSteps = uint32_t(gpu::BRICK_DDA_MAX_STEPS);
-    gpu::GpuBrick b{};
-    b.lo = glm::vec3(0.25f, -0.5f, 0.125f);
-    b.hi = b.lo + glm::vec3(voxel * float(gpu::BRICK_VOXELS));
-    gpu::GpuInstance inst{};
-    inst.scale = 1.7f;
-    inst.worldFromObject = glm::translate(glm::mat4(1.0f), glm::vec3(3.0f, -1.0f, 2.0f)) *
-                           glm::rotate(glm::mat4(1.0f), 0.7f, glm::normalize(glm::vec3(1.0f, 2.0f, -0.5f))) *
-                           glm::scale(glm::mat4(1.0f), glm::vec3(inst.scale));
-    inst.objectFromWorld = glm::inverse(inst.worldFromObject);
-    BrickSetData set;
-    CpuBrickData data;
-    data.set = &set;
-    data.words.assign(gpu::BRICK_SLOT_WORDS, 0u);
-    CpuBrickData::Bind bind(data);
+    const float scale = 1.7f;
+    HandBrick fx(glm::vec3(0.25f, -0.5f, 0.125f),
+                 glm::translate(glm::mat4(1.0f), glm::vec3(3.0f, -1.0f, 2.0f)) *
+                     glm::rotate(glm::mat4(1.0f), 0.7f, glm::normalize(glm::vec3(1.0f, 2.0f, -0.5f))) *
+                     glm::scale(glm::mat4(1.0f), glm::vec3(scale)),
+                 scale, 1);
+    const float voxel = HandBrick::voxel;
+    CpuBrickData::Bind bind(fx.data);
     std::mt19937 rng(17);
     std::uniform_real_distribution<float> u(0.0f, 1.0f);
-    const glm::vec3 centre = 0.5f * (b.lo + b.hi);
     uint32_t rays = 0, hits = 0, culled = 0, inactive = 0, outside = 0, missedBox = 0;
     for (int field = 0; field < 200; ++field) {
-        glm::vec3 c = centre + voxel * 14.0f * (glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
+        glm::vec3 c = fx.centre() + voxel * 14.0f * (glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
         float r = voxel * (2.0f + 8.0f * u(rng));
-        std::vector<int> texels(gpu::BRICK_TEXELS);
-        bool negative = false, nonNegative = false;
-        for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i) {
-            texels[i] = gpu::brickQuantize((glm::length(b.lo + voxel * glm::vec3(gpu::brickTexelLocal(i)) - c) - r) / voxel);
-            (texels[i] < 0 ? negative : nonNegative) = true;
-        }
-        for (uint32_t i = 0; i < gpu::BRICK_TEXEL_WORDS; ++i)
-            data.words[i] = gpu::brickPackTexels(texels[4 * i], texels[4 * i + 1], texels[4 * i + 2], texels[4 * i + 3]);
-        data.words[gpu::BRICK_BOX_WORD] = brickSurfaceBox(texels);
+        std::vector<int> texels = fx.sphereTexels(c, r);
+        bool negative = std::any_of(texels.begin(), texels.end(), [](int t) { return t < 0; });
+        bool nonNegative = std::any_of(texels.begin(), texels.end(), [](int t) { return t >= 0; });
+        uint32_t box = brickSurfaceBox(texels);
+        fx.writeSlot(0, texels, box);
         uint32_t activeWord = negative && nonNegative ? gpu::BRICK_ACTIVE_BIT : 0u;
         glm::vec3 lo, hi;
-        bool hasBox = gpu::brickSurfaceAabb(bo, b, data.words[gpu::BRICK_BOX_WORD], activeWord, lo, hi);
+        bool hasBox = gpu::brickSurfaceAabb(fx.bo, fx.b, box, activeWord, lo, hi);
         inactive += !hasBox;
         for (int k = 0; k < 100; ++k) {
-            glm::vec3 target = b.lo + (b.hi - b.lo) * glm::vec3(u(rng), u(rng), u(rng));
+            glm::vec3 target = fx.b.lo + (fx.b.hi - fx.b.lo) * glm::vec3(u(rng), u(rng), u(rng));
             glm::vec3 dirObject = glm::normalize(glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
             gpu::Ray ray;
-            ray.origin = glm::vec3(inst.worldFromObject * glm::vec4(target - dirObject * (voxel * 20.0f), 1.0f));
-            ray.direction = glm::normalize(glm::vec3(inst.worldFromObject * glm::vec4(dirObject, 0.0f)));
+            ray.origin = glm::vec3(fx.inst.worldFromObject * glm::vec4(target - dirObject * (voxel * 20.0f), 1.0f));
+            ray.direction = glm::normalize(glm::vec3(fx.inst.worldFromObject * glm::vec4(dirObject, 0.0f)));
             for (bool entering : {false, true}) {
                 float t = 0.0f;
-                bool hit = gpu::traceBrickSlot(inst, bo, b, 0, ray, 0.0f, 10.0f, entering, t);
+                bool hit = gpu::traceBrickSlot(fx.inst, fx.bo, fx.b, 0, ray, 0.0f, 10.0f, entering, t);
                 ++rays;
                 // The traversal's test: the object-space ray against the box.
-                gpu::Ray objectRay = gpu::transformRay(inst.objectFromWorld, ray);
+                gpu::Ray objectRay = gpu::transformRay(fx.inst.objectFromWorld, ray);
                 float tEnter = 0.0f;
                 bool inBox = hasBox && gpu::intersectAabb(objectRay, gpu::bvhSafeInverse(objectRay.direction), lo, hi,
                                                           0.0f, 10.0f, tEnter);
                 culled += !inBox;
                 if (!hit) continue;
                 ++hits;
-                glm::vec3 p = glm::vec3(inst.objectFromWorld * glm::vec4(ray.origin + t * ray.direction, 1.0f));
+                glm::vec3 p = glm::vec3(fx.inst.objectFromWorld * glm::vec4(ray.origin + t * ray.direction, 1.0f));
                 missedBox += !inBox;
                 outside += !hasBox || glm::any(glm::lessThan(p, lo)) || glm::any(glm::greaterThan(p, hi));
             }
