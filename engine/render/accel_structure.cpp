@@ -73,8 +73,7 @@ VkAccelerationStructureGeometryKHR tlasGeometry(Context& ctx, const std::vector<
 
 AccelerationStructure buildOne(Context& ctx, VkAccelerationStructureTypeKHR type,
                                const VkAccelerationStructureGeometryKHR& geometry, uint32_t primitiveCount,
-                               const VkAccelerationStructureBuildRangeInfoKHR& range,
-                               VkQueryPool timestamps = VK_NULL_HANDLE, uint32_t firstQuery = 0) {
+                               const VkAccelerationStructureBuildRangeInfoKHR& range) {
     VkAccelerationStructureBuildGeometryInfoKHR build = buildInfo(type, &geometry);
     VkAccelerationStructureBuildSizesInfoKHR sizes{VK_STRUCTURE_TYPE_ACCELERATION_STRUCTURE_BUILD_SIZES_INFO_KHR};
     ctx.vkGetAccelerationStructureBuildSizesKHR(ctx.device(), VK_ACCELERATION_STRUCTURE_BUILD_TYPE_DEVICE_KHR, &build,
@@ -84,15 +83,7 @@ AccelerationStructure buildOne(Context& ctx, VkAccelerationStructureTypeKHR type
     build.dstAccelerationStructure = as.handle();
     build.scratchData.deviceAddress = scratch.address;
     const VkAccelerationStructureBuildRangeInfoKHR* ranges = &range;
-    ctx.submitAndWait([&](VkCommandBuffer cmd) {
-        if (timestamps) {
-            vkCmdResetQueryPool(cmd, timestamps, firstQuery, 2);
-            vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, timestamps, firstQuery);
-        }
-        ctx.vkCmdBuildAccelerationStructuresKHR(cmd, 1, &build, &ranges);
-        if (timestamps)
-            vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR, timestamps, firstQuery + 1);
-    });
+    ctx.submitAndWait([&](VkCommandBuffer cmd) { ctx.vkCmdBuildAccelerationStructuresKHR(cmd, 1, &build, &ranges); });
     return as;
 }
 
@@ -165,15 +156,6 @@ AccelerationStructure buildProceduralBlas(Context& ctx, const std::vector<Aabb>&
     VkAccelerationStructureBuildRangeInfoKHR range{};
     range.primitiveCount = uint32_t(aabb.size());
     return buildOne(ctx, VK_ACCELERATION_STRUCTURE_TYPE_BOTTOM_LEVEL_KHR, geom, range.primitiveCount, range);
-}
-
-AccelerationStructure buildTlas(Context& ctx, const std::vector<TlasEntry>& entries, Buffer& instanceBuffer,
-                                VkQueryPool timestamps, uint32_t firstQuery) {
-    VkAccelerationStructureGeometryKHR geom = tlasGeometry(ctx, entries, instanceBuffer);
-    VkAccelerationStructureBuildRangeInfoKHR range{};
-    range.primitiveCount = uint32_t(entries.size());
-    return buildOne(ctx, VK_ACCELERATION_STRUCTURE_TYPE_TOP_LEVEL_KHR, geom, range.primitiveCount, range, timestamps,
-                    firstQuery);
 }
 
 AccelerationStructure queueTlas(DeferredBuilds& builds, const std::vector<TlasEntry>& entries, Buffer& instanceBuffer) {

@@ -90,12 +90,8 @@ struct TlasEntry {
     VkDeviceAddress blas;
 };
 
-// Builds a TLAS over `entries` (instanceCustomIndex = position in the array). With a query
-// pool, timestamps `firstQuery` and `firstQuery + 1` bracket the build on the GPU.
-AccelerationStructure buildTlas(Context& ctx, const std::vector<TlasEntry>& entries, Buffer& instanceBuffer,
-                                VkQueryPool timestamps = VK_NULL_HANDLE, uint32_t firstQuery = 0);
-// The same TLAS, built when `builds` is recorded (after the BLAS builds it reads, with a barrier
-// between them).
+// A TLAS over `entries` (instanceCustomIndex = position in the array), built when `builds` is
+// recorded (after the BLAS builds it reads, with a barrier between them).
 AccelerationStructure queueTlas(DeferredBuilds& builds, const std::vector<TlasEntry>& entries, Buffer& instanceBuffer);
 
 } // namespace meldrt

@@ -28,6 +28,15 @@ constexpr size_t kComputeTraceVariants = size_t(gpu::PIPELINE_HYBRID_B_SDF) + 1;
 constexpr uint32_t kBoxGroupSize = 64;
 constexpr uint32_t kMaxBoxJobs = 65535u * kBoxGroupSize;
 
+// Acceleration-structure builds recorded so far become readable by the stages in `dst`.
+void builtBarrier(VkCommandBuffer cmd, VkPipelineStageFlags dst) {
+    VkMemoryBarrier built{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    built.srcAccessMask = VK_ACCESS_ACCELERATION_STRUCTURE_WRITE_BIT_KHR;
+    built.dstAccessMask = VK_ACCESS_ACCELERATION_STRUCTURE_READ_BIT_KHR;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR, dst, 0, 1, &built, 0, nullptr, 0,
+                         nullptr);
+}
+
 // Timestamp query slots: a begin/end pair per timed pass.
 enum TimestampSlot : uint32_t { kTlasBegin, kTlasEnd, kBricksBegin, kBricksEnd, kTraceBegin, kTraceEnd, kSlotCount };
 } // namespace
@@ -136,6 +145,9 @@ struct Renderer::Impl {
     // The brick set of every hybrid object, from the coarse fields (thesis 3.4.1).
     void ensureBricks() {
         if (brickSet) return;
+        // Hybrid-B's passes, created with its data: other pipelines never pay for them.
+        brickUpdatePipeline = createComputePipeline(ctx, pipelineLayout.get(), spirv::compute_brick_update_comp);
+        if (rt) brickBoxesPipeline = createComputePipeline(ctx, pipelineLayout.get(), spirv::compute_brick_boxes_comp);
         // Bricks come from the coarse fields alone; read from the grid cache once, when needed.
         SdfSceneData coarse = buildSdfSceneData(scene, {true, false}, defaultSdfCacheDir());
         brickSet = std::make_unique<BrickSetData>(buildBrickSet(scene, coarse.objects, coarse.gridValues));
@@ -263,9 +275,7 @@ struct Renderer::Impl {
                 {&spirv::rt_raygen_rgen, {&spirv::rt_triangle_rmiss, &spirv::rt_shadow_rmiss},
                  &spirv::rt_triangle_rchit, &spirv::rt_sdf_rint, &spirv::rt_sdf_rchit});
         }
-        brickUpdatePipeline = createComputePipeline(ctx, pipelineLayout.get(), spirv::compute_brick_update_comp);
         if (rt) {
-            brickBoxesPipeline = createComputePipeline(ctx, pipelineLayout.get(), spirv::compute_brick_boxes_comp);
             rtBrickPipeline = createRtPipeline(ctx, pipelineLayout.get(),
                 {&spirv::rt_raygen_rgen, {&spirv::rt_triangle_rmiss, &spirv::rt_shadow_rmiss},
                  &spirv::rt_triangle_rchit, &spirv::rt_bricks_rint, &spirv::rt_sdf_rchit});
@@ -511,12 +521,7 @@ struct Renderer::Impl {
         vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR,
                              0, 1, &toBuild, 0, nullptr, 0, nullptr);
         blasBuilds.record(cmd);
-        VkMemoryBarrier built{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-        built.srcAccessMask = VK_ACCESS_ACCELERATION_STRUCTURE_WRITE_BIT_KHR;
-        built.dstAccessMask = VK_ACCESS_ACCELERATION_STRUCTURE_READ_BIT_KHR;
-        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR,
-                             VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR | VK_PIPELINE_STAGE_RAY_TRACING_SHADER_BIT_KHR,
-                             0, 1, &built, 0, nullptr, 0, nullptr);
+        builtBarrier(cmd, VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR | VK_PIPELINE_STAGE_RAY_TRACING_SHADER_BIT_KHR);
     }
 
     void trace(const gpu::FrameConstants& fc) {
@@ -550,11 +555,7 @@ struct Renderer::Impl {
                 tlasBuilds.record(cmd);
                 if (timestamps)
                     vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR, timestamps.get(), kTlasEnd);
-                VkMemoryBarrier built{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-                built.srcAccessMask = VK_ACCESS_ACCELERATION_STRUCTURE_WRITE_BIT_KHR;
-                built.dstAccessMask = VK_ACCESS_ACCELERATION_STRUCTURE_READ_BIT_KHR;
-                vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR,
-                                     VK_PIPELINE_STAGE_RAY_TRACING_SHADER_BIT_KHR, 0, 1, &built, 0, nullptr, 0, nullptr);
+                builtBarrier(cmd, VK_PIPELINE_STAGE_RAY_TRACING_SHADER_BIT_KHR);
             }
             if (timestamps) {
                 vkCmdResetQueryPool(cmd, timestamps.get(), kTraceBegin, 2);
