@@ -8,6 +8,7 @@
 #include "sdf/cpu_sdf_data.h"
 #include "sdf/sdf_cache.h"
 
+#include <algorithm>
 #include <memory>
 #include <thread>
 
@@ -34,7 +35,11 @@ bool backendOccluded(const Ray& ray, float tMin, float tMax, uint mask) {
     return occluded;
 }
 
+// Hybrid triangle lookups of the calling thread's pixel under way (ReferenceStats).
+thread_local uint32_t tlPixelLookups = 0;
+
 bool backendHybridTriangle(const Ray& ray, float tMin, float tMax, TriangleHit& hit) {
+    ++tlPixelLookups;
     return traceTrianglesClosest(ray, tMin, tMax, MASK_HYBRID_TRIANGLES, hit);
 }
 
@@ -75,7 +80,7 @@ bool intersectProceduralEntry(uint entry, uint region, const Ray& worldRay, floa
 
 namespace meldrt {
 
-AovImage renderReference(const Scene& scene, const FrameDesc& desc) {
+AovImage renderReference(const Scene& scene, const FrameDesc& desc, ReferenceStats* stats) {
     GeometryBuffers geometry = buildGeometryBuffers(scene.meshes);
     SdfSceneData fields = buildSdfSceneData(scene, {needsCoarseGrids(desc), needsFineGrids(desc)}, defaultSdfCacheDir());
     bool bricks = desc.pipeline == PipelineKind::HybridB;
@@ -106,8 +111,10 @@ AovImage renderReference(const Scene& scene, const FrameDesc& desc) {
     // Rows are independent: split them over the hardware threads.
     unsigned workers = std::max(1u, std::thread::hardware_concurrency());
     std::vector<std::thread> threads;
+    std::vector<ReferenceStats> workerStats(workers);
     for (unsigned w = 0; w < workers; ++w) {
         threads.emplace_back([&, w] {
+            ReferenceStats& ws = workerStats[w];
             CpuTraceScene::Bind bindTrace(trace);
             CpuSdfData::Bind bindSdf(sdf);
             CpuBrickData::Bind bindBricks(brickData);
@@ -115,12 +122,26 @@ AovImage renderReference(const Scene& scene, const FrameDesc& desc) {
             gpu::HybridHit hybrid{};
             gpu::tlHybridHit = &hybrid;
             for (uint32_t y = w; y < desc.height; y += workers)
-                for (uint32_t x = 0; x < desc.width; ++x) image.at(x, y) = gpu::renderPixel(frame.constants, glm::uvec2(x, y));
+                for (uint32_t x = 0; x < desc.width; ++x) {
+                    gpu::tlPixelLookups = 0;
+                    image.at(x, y) = gpu::renderPixel(frame.constants, glm::uvec2(x, y));
+                    ws.triangleLookups += gpu::tlPixelLookups;
+                    ws.maxPixelLookups = std::max(ws.maxPixelLookups, gpu::tlPixelLookups);
+                    ws.pixelsWithLookups += gpu::tlPixelLookups > 0 ? 1 : 0;
+                }
             gpu::tlFrame = nullptr;
             gpu::tlHybridHit = nullptr;
         });
     }
     for (auto& t : threads) t.join();
+    if (stats) {
+        *stats = ReferenceStats{};
+        for (const ReferenceStats& ws : workerStats) {
+            stats->triangleLookups += ws.triangleLookups;
+            stats->maxPixelLookups = std::max(stats->maxPixelLookups, ws.maxPixelLookups);
+            stats->pixelsWithLookups += ws.pixelsWithLookups;
+        }
+    }
     return image;
 }
 

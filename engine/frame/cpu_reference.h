@@ -7,6 +7,13 @@
 
 namespace meldrt {
 
-AovImage renderReference(const Scene& scene, const FrameDesc& desc);
+// What a reference render did, for tests that hold the shared code to its costs.
+struct ReferenceStats {
+    uint64_t triangleLookups = 0;    // backendHybridTriangle calls (hybrid triangle lookups), all rays
+    uint32_t maxPixelLookups = 0;    // the most of them in one pixel (its primary and shadow rays)
+    uint64_t pixelsWithLookups = 0;
+};
+
+AovImage renderReference(const Scene& scene, const FrameDesc& desc, ReferenceStats* stats = nullptr);
 
 } // namespace meldrt

@@ -250,6 +250,9 @@ SHARED_INLINE bool intersectBrickList(IN(FrameConstants) fc, uint entry, uint br
     SHARED_DONT_UNROLL for (uint k = 0u; k < 2u; ++k) {
         if (k == 1u) {
             if (shadow && shadowSeesHybridTriangles(fc)) break; // the root alone (hybrid.h)
+            // Selective scheme, primary ray: the root is composed only if it is the ray's
+            // closest hit (deferRoot, hybrid.h).
+            if (selective && !shadow) return deferRoot(fc, tS, influence, tMin, tMax, tHit, h);
             float triTo = local ? min(t1, tOut + slack) : hybridTriangleReach(fc, tS, influence, t1);
             triValid = backendHybridTriangle(worldRay, triFrom, triTo, tri);
             if (!shadow) break;

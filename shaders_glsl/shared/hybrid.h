@@ -18,6 +18,9 @@ MELDRT_NAMESPACE_BEGIN
 
 // What the shading needs of a hybrid entry's result. alpha == 0: exactly the triangle hit
 // (shaded as such); alpha == 1: exactly the SDF surface at tSdf; between: both, mixed.
+// alpha == HYBRID_DEFERRED: an SDF hit of the selective scheme (a region's or a brick's, on a
+// primary ray) whose composition waits until it is the ray's closest hit (resolveDeferredRoot);
+// bary.x then holds the blend influence there.
 struct HybridHit {
     float t;       // composite distance
     float alpha;   // composition weight of the SDF (the `source` channel)
@@ -27,6 +30,16 @@ struct HybridHit {
     vec2 bary;
     uint brick;    // Hybrid-B: the brick whose field gave tSdf (32 bytes in all: the hit-attribute limit)
 };
+
+SHARED_CONST float HYBRID_DEFERRED = -1.0f;
+
+// Closest-hit traces of a primary ray (render_pixel.h): each deferred SDF hit that composes to
+// nothing starts the next past it, and the last sees the instances as their triangles alone.
+SHARED_CONST uint HYBRID_PRIMARY_TRIES = 4u;
+
+SHARED_INLINE bool hybridDeferred(IN(HybridHit) h) {
+    return h.alpha < 0.0f;
+}
 
 // How much blending moved the surface at a point of field sample s: the plain union of the
 // contributors (their smallest distance) minus the blend, >= 0 for both operators. It is the same
@@ -87,7 +100,7 @@ SHARED_INLINE void setHybridHit(IN(Composite) c, float tS, bool triValid, IN(Tri
     }
 }
 
-// How far along a primary ray Hybrid-B's bricks must look for the triangle candidate, given its
+// How far along a primary ray a hybrid must look for the triangle candidate, given its
 // SDF hit tS with blend influence `influence` on an entry segment ending at t1. With the gate fully open
 // (compositionGate = 1) a triangle more than compositionUpper past tS gives alpha = 1, the SDF
 // copied exactly, just as no triangle does; so the lookup may stop a little past tS + upper (the
@@ -95,6 +108,59 @@ SHARED_INLINE void setHybridHit(IN(Composite) c, float tS, bool triValid, IN(Tri
 SHARED_INLINE float hybridTriangleReach(IN(FrameConstants) fc, float tS, float influence, float t1) {
     if (compositionGate(influence, fc.compositionLower) < 1.0f) return t1;
     return min(t1, tS + fc.compositionUpper * 1.001f + 1e-5f * abs(tS));
+}
+
+// Reports SDF hit tS (blend influence `influence`) of a selective-scheme primary ray as it is,
+// for resolveDeferredRoot to compose if it is the ray's closest hit: one triangle lookup per ray
+// instead of one per region or brick with an SDF hit. The hybrid triangles are seen directly
+// in this scheme, and a composite lies between its SDF hit and its triangle, so the closest
+// hit of the two orders is the same (a triangle before the SDF hit is hit directly); only a
+// second SDF hit within the composition's reach behind the first, from another region or
+// brick, could have composed nearer, and the ray now takes the nearer one. With the gate shut
+// the hit would compose to its triangle (seen directly) or to nothing: it is not reported.
+SHARED_INLINE bool deferRoot(IN(FrameConstants) fc, float tS, float influence, float tMin, float tMax, OUT(float) tHit,
+                             INOUT(HybridHit) h) {
+    tHit = tMax;
+    if (!(compositionGate(influence, fc.compositionLower) > 0.0f) || !(tS < tMax) || !(tS >= tMin)) return false;
+    tHit = tS;
+    h.t = tS;
+    h.alpha = HYBRID_DEFERRED;
+    h.tSdf = tS;
+    h.bary = vec2(influence, 0.0f);
+    return true;
+}
+
+// Composes a deferred SDF hit h (hybridDeferred) of entry `entry` that is the closest hit of
+// primary ray worldRay (from t = 0) as the region or brick would have: the nearest hybrid
+// triangle on the entry's segment (clipToSdfEntry), up to hybridTriangleReach, composed with
+// the SDF hit (composeHit). False when that is nothing (a gate under one half and no triangle):
+// the ray then goes on past the hit.
+SHARED_INLINE bool resolveDeferredRoot(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, INOUT(HybridHit) h,
+                                       OUT(float) tHit) {
+    tHit = h.tSdf;
+    GpuInstance inst = fetchInstance(entry);
+    float t0;
+    float t1;
+    if (!clipToSdfEntry(inst, fc.blendRadius, worldRay, 0.0f, RAY_TMAX, t0, t1)) return false;
+    float tS = h.tSdf;
+    float influence = h.bary.x;
+    TriangleHit tri;
+    tri.t = RAY_TMAX;
+    bool triValid = backendHybridTriangle(worldRay, t0, hybridTriangleReach(fc, tS, influence, t1), tri);
+    Candidate sdf;
+    sdf.valid = true;
+    sdf.t = tS;
+    sdf.normal = vec3(0.0f);
+    sdf.color = vec3(0.0f);
+    Composite c = composeHit(triangleCandidate(worldRay, triValid, tri), sdf, influence, fc.compositionLower,
+                             fc.compositionUpper);
+    if (!c.valid) return false;
+    uint brick = h.brick;
+    h = emptyHybridHit(c.t);
+    h.brick = brick;
+    setHybridHit(c, tS, triValid, tri, h);
+    tHit = c.t;
+    return true;
 }
 
 // On a hit, list is the entry's contributors (gatherContributors(entry)), for the shading.
@@ -171,11 +237,13 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, u
         }
     }
     if (inRegion && !sdfValid) return false;
+    // A region's primary ray defers its composition to the closest hit (resolveDeferredRoot).
+    bool defer = inRegion && !shadow;
     // The whole segment: bounding it with hybridTriangleReach, as Hybrid-B does, needs the
     // influence before the lookup, and that order measured slower here with shadows on lavapipe.
     TriangleHit tri;
     tri.t = RAY_TMAX;
-    bool triValid = !(shadow && shadowSeesHybridTriangles(fc)) && backendHybridTriangle(worldRay, t0, t1, tri);
+    bool triValid = !defer && !(shadow && shadowSeesHybridTriangles(fc)) && backendHybridTriangle(worldRay, t0, t1, tri);
     Candidate sdf;
     sdf.valid = sdfValid;
     sdf.t = tS;
@@ -207,6 +275,7 @@ SHARED_INLINE bool intersectHybridEntryList(IN(FrameConstants) fc, uint entry, u
         h.t = t;
         return true;
     }
+    if (defer) return deferRoot(fc, tS, influence, tMin, tMax, tHit, h);
     Composite c = composeHit(triangleCandidate(worldRay, triValid, tri), sdf, influence, fc.compositionLower,
                              fc.compositionUpper);
     if (!c.valid || !(c.t < tMax)) return false;

@@ -636,3 +636,31 @@ TEST_CASE("Hybrid-B shows the blend where Hybrid-A does: no bare triangle buried
     CHECK(blended > 300);
     CHECK(bare <= 16);
 }
+
+// The selective scheme composes an SDF hit only once it is the ray's closest hit (deferRoot and
+// resolveDeferredRoot, hybrid.h): a pixel looks up its hybrid triangle once per primary-ray try
+// and its shadow ray never (it sees the hybrid triangles directly). Before, every region or
+// brick with an SDF hit on the primary ray looked it up, and the thesis's scheme still does.
+TEST_CASE("selective hybrids look up a pixel's triangle once, at its closest SDF hit", "[bricks][composition]") {
+    GridSceneOptions grid;
+    grid.model = std::filesystem::path(MELDRT_SOURCE_DIR) / "scenes/assets/suzanne.glb";
+    grid.count = 4;
+    grid.width = 256;
+    grid.height = 144;
+    Scene scene = makeGridScene(grid);
+    for (PipelineKind pipeline : {PipelineKind::HybridA, PipelineKind::HybridB}) {
+        FrameDesc desc{grid.width, grid.height, 0.5f, pipeline};
+        ReferenceStats selective, thesis;
+        renderReference(scene, desc, &selective);
+        desc.scheme = HybridScheme::Thesis;
+        renderReference(scene, desc, &thesis);
+        INFO(toString(pipeline) << ": selective " << selective.triangleLookups << " lookups in " << selective.pixelsWithLookups
+                                << " pixels (at most " << selective.maxPixelLookups << "), thesis scheme "
+                                << thesis.triangleLookups << " in " << thesis.pixelsWithLookups << " (at most "
+                                << thesis.maxPixelLookups << ")");
+        CHECK(selective.pixelsWithLookups > 300);
+        CHECK(selective.maxPixelLookups <= gpu::HYBRID_PRIMARY_TRIES);
+        CHECK(double(selective.triangleLookups) <= 1.05 * double(selective.pixelsWithLookups)); // retries past hits that compose to nothing
+        CHECK(thesis.triangleLookups > 2 * selective.triangleLookups);
+    }
+}
