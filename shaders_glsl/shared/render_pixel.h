@@ -58,10 +58,11 @@ SHARED_INLINE SurfacePoint renderSurface(IN(FrameConstants) fc, IN(Ray) ray, INO
     return sp;
 }
 
-// The cull mask of primary-ray try i: past the deferred roots that composed to nothing, the
-// last try sees the instances as their triangles, which they are outside the blend.
+// The cull mask of primary-ray try i: past the deferred SDF hits that composed to nothing, the
+// last try sees the instances as their triangles, which they are outside the blend (no brick
+// entries, no blend regions), so it defers nothing.
 SHARED_INLINE uint renderPrimaryMask(IN(FrameConstants) fc, uint i) {
-    return i + 1u < HYBRID_PRIMARY_TRIES ? fc.cullMask : (fc.cullMask & ~MASK_HYBRID_PROCEDURAL);
+    return i + 1u < HYBRID_PRIMARY_TRIES ? fc.cullMask : (fc.cullMask & ~(MASK_HYBRID_PROCEDURAL | MASK_BLEND_REGION));
 }
 
 // The hybrid result of the closest hit `hit` of a primary ray (empty unless it is a hybrid
@@ -144,7 +145,7 @@ SHARED_INLINE PixelAov renderPixel(IN(FrameConstants) fc, uvec2 pixel) {
         HybridHit h;
         ++tries;
         if (!renderClosestHybrid(fc, ray, hit, h, tMin)) {
-            if (tries == HYBRID_PRIMARY_TRIES) return missAov(fc); // cannot happen: the last try has no roots
+            if (tries == HYBRID_PRIMARY_TRIES) return missAov(fc); // cannot happen: the last try defers nothing
             continue;
         }
         float shadowT;
