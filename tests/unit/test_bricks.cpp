@@ -45,6 +45,16 @@ namespace {
 
 Scene loadTestScene(const char* relative) { return loadScene(std::string(MELDRT_SOURCE_DIR) + "/" + relative); }
 
+// The bench's grid scene, small: 4 instances at 256x144.
+GridSceneOptions smallGrid() {
+    GridSceneOptions grid;
+    grid.model = std::filesystem::path(MELDRT_SOURCE_DIR) / "scenes/assets/suzanne.glb";
+    grid.count = 4;
+    grid.width = 256;
+    grid.height = 144;
+    return grid;
+}
+
 SdfSceneData coarseFields(const Scene& scene) { return buildSdfSceneData(scene, {true, false}, defaultSdfCacheDir()); }
 
 // The value a (procedural entry, brick) reads after a frame: its slot's 8-bit texel distances.
@@ -615,11 +625,7 @@ TEST_CASE("hybrid triangle reach: a triangle past it cannot change the composite
 // brick field (trilinear over its 8-bit texels) and A's sphere-traced blend of the coarse grids
 // differ in where the surface ends.
 TEST_CASE("Hybrid-B shows the blend where Hybrid-A does: no bare triangle buried under it", "[bricks][composition]") {
-    GridSceneOptions grid;
-    grid.model = std::filesystem::path(MELDRT_SOURCE_DIR) / "scenes/assets/suzanne.glb";
-    grid.count = 4;
-    grid.width = 256;
-    grid.height = 144;
+    GridSceneOptions grid = smallGrid();
     Scene scene = makeGridScene(grid);
     FrameDesc desc{grid.width, grid.height, 0.5f, PipelineKind::HybridA}; // closest approach, as the bench's quality frame
     AovImage a = renderReference(scene, desc);
@@ -642,11 +648,7 @@ TEST_CASE("Hybrid-B shows the blend where Hybrid-A does: no bare triangle buried
 // and its shadow ray never (it sees the hybrid triangles directly). Before, every region or
 // brick with an SDF hit on the primary ray looked it up, and the thesis's scheme still does.
 TEST_CASE("selective hybrids look up a pixel's triangle once, at its closest SDF hit", "[bricks][composition]") {
-    GridSceneOptions grid;
-    grid.model = std::filesystem::path(MELDRT_SOURCE_DIR) / "scenes/assets/suzanne.glb";
-    grid.count = 4;
-    grid.width = 256;
-    grid.height = 144;
+    GridSceneOptions grid = smallGrid();
     Scene scene = makeGridScene(grid);
     for (PipelineKind pipeline : {PipelineKind::HybridA, PipelineKind::HybridB}) {
         FrameDesc desc{grid.width, grid.height, 0.5f, pipeline};
