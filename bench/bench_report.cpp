@@ -664,7 +664,7 @@ void writeMarkdown(const BenchReport& rep, const PlotSet& plots, const std::file
            << toString(mv) << " variant)\n\n";
         md << "Our categories map onto the thesis's columns: SdfInitial = SDF Textures (Initial: dense grids; 256^3 for "
               "SDF-only, 64^3 for the hybrids), SdfRecalculated = SDF Textures (Recalculated: Hybrid-B's per-instance "
-              "brick values), AccelStructures = BLAS/TLAS (plus scratch and instance buffers, and on the compute backend "
+              "brick values: slot headers and the brick pool of stored texel blocks), AccelStructures = BLAS/TLAS (plus scratch and instance buffers, and on the compute backend "
               "our own BVH nodes), ProximityBvh = Proximity BVH (nodes, indices, padded bounds), VertexIndex = "
               "Vertex/Index Buffers (positions, normals, triangles), BrickData = Brick Data Buffers. Images (the AOV "
               "output buffer) and Other (instance entries, object/mesh tables) have no thesis column and are not in "

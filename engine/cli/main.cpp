@@ -119,10 +119,11 @@ void printStats(const std::string& name, const FrameStats& s) {
                       s.regions.depthMin, s.regions.depthMax, (unsigned long long)s.regions.cellsTested, s.regions.cpuMs);
     std::fprintf(stderr,
                  "meldrt: %s: frame %.2f ms wall; GPU tlas %.2f, bricks %.2f, trace %.2f ms%s; CPU instance BVH %.3f, "
-                 "proximity BVH %.3f ms; bricks updated %u of %u (%u slotted); %s\n",
+                 "proximity BVH %.3f ms; bricks updated %u of %u (%u slotted, %.1f KB of stored texel blocks%s); %s\n",
                  name.c_str(), s.frameCpuMs, s.tlasBuildGpuMs, s.brickUpdateGpuMs, s.traceGpuMs,
                  s.gpuTimestamps ? "" : " (no timestamps)", s.instanceBvhCpuMs, s.proximityCpuMs, s.bricksUpdated,
-                 s.bricksTotal, s.bricksSlotted, regions);
+                 s.bricksTotal, s.bricksSlotted, s.brickPoolWords * 4.0 / 1000.0,
+                 s.brickPoolRedos > 0 ? ", redone: the brick pool overflowed" : "", regions);
 }
 
 std::filesystem::path withSuffix(const std::filesystem::path& file, const std::string& suffix, const std::string& ext) {

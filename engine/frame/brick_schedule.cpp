@@ -43,7 +43,7 @@ void BrickScheduler::reset() {
 }
 
 BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate mode, uint64_t slotLimit,
-                               const std::string& limitName, const BlendRegionFinder* regions) {
+                               const std::string& limitName, const BlendRegionFinder* regions, bool refreshAll) {
     if (frame.entryInstance.size() != frame.entries.size()) throw Error("BrickScheduler: frame without entry instances");
     uint32_t op = frame.constants.blendOperator;
     float radius = frame.constants.blendRadius;
@@ -62,7 +62,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     if (selective && !regions) throw Error("BrickScheduler: the selective scheme needs the blend-region finder");
     bool blendChanged = haveMode_ && (op != blendOp_ || radius != blendRadius_);
     // Base slots hold the one-contributor blend, which depends on the operator and radius too.
-    if (blendChanged)
+    if (blendChanged || refreshAll)
         for (uint32_t& s : baseSlot_)
             if (s != kNoSlot) release(std::exchange(s, kNoSlot));
     haveMode_ = true;
@@ -77,6 +77,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
 
     BrickPlan plan;
     plan.compacted = compacted;
+    bool stale = false; // some slot in the table keeps its values from an earlier frame
     std::vector<bool> moved(scene.instances.size(), false);
     for (size_t e = 0; e < frame.entries.size(); ++e) {
         if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
@@ -196,6 +197,8 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
                     base = allocate();
                     w.slot = base;
                     plan.work.push_back(w);
+                } else {
+                    stale = true;
                 }
                 plan.slotTable.push_back(base);
                 continue;
@@ -206,7 +209,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
                                     st.pool[bs.contributors] == w.count;
             for (uint32_t k = 0; sameContributors && k < w.count; ++k)
                 sameContributors = st.pool[bs.contributors + 1 + k] == frame.entryInstance[w.ids[k]];
-            bool refresh = mode == BrickUpdate::Full || blendChanged || !sameContributors;
+            bool refresh = mode == BrickUpdate::Full || blendChanged || refreshAll || !sameContributors;
             for (uint32_t k = 0; k < w.count; ++k) refresh = refresh || moved[frame.entryInstance[w.ids[k]]];
             if (bs.slot == kNoSlot) bs.slot = allocate();
             bs.contributors = uint32_t(pool.size());
@@ -214,6 +217,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             for (uint32_t k = 0; k < w.count; ++k) pool.push_back(frame.entryInstance[w.ids[k]]);
             w.slot = bs.slot;
             if (refresh) plan.work.push_back(w);
+            else stale = true;
             plan.slotTable.push_back(bs.slot);
             ++plan.ownSlots;
         }
@@ -221,7 +225,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
         if (slotCount_ > slotLimit)
             throw ResourceError("", "instances",
                                 "Hybrid-B needs more than " + std::to_string(slotLimit) + " brick slots (" +
-                                    formatBytes(uint64_t(slotLimit) * gpu::BRICK_SLOT_WORDS * sizeof(uint32_t)) + " of slot storage) by instance " +
+                                    formatBytes(uint64_t(slotLimit) * (gpu::BRICK_SLOT_WORDS + gpu::BRICK_MAX_POOL_WORDS) * sizeof(uint32_t)) + " of slot storage at most) by instance " +
                                     std::to_string(i) + " of " + std::to_string(scene.instances.size()) +
                                     ", more than " + limitName + " holds");
     }
@@ -232,6 +236,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
         }
     if (plan.slotTable.empty()) plan.slotTable.push_back(0);
     plan.slotCount = std::max(1u, slotCount_);
+    plan.allRefreshed = !stale;
     return plan;
 }
 
@@ -257,10 +262,75 @@ uint32_t brickSurfaceBox(const std::vector<int>& texels) {
     return lo.x > hi.x ? gpu::BRICK_BOX_EMPTY : gpu::brickPackBox(lo, hi);
 }
 
+void encodeBrickSlot(const std::vector<int>& texels, uint32_t* header, std::vector<uint32_t>& pool) {
+    glm::uvec4 mask(0u);
+    for (uint32_t z = 0; z < gpu::BRICK_VOXELS; ++z)
+        for (uint32_t y = 0; y < gpu::BRICK_VOXELS; ++y)
+            for (uint32_t x = 0; x < gpu::BRICK_VOXELS; ++x) {
+                int qmin = texels[gpu::brickTexelIndex(0, x, y, z)], qmax = qmin;
+                for (uint32_t k = 1; k < 8; ++k) {
+                    int q = texels[gpu::brickTexelIndex(0, x + (k & 1u), y + ((k >> 1) & 1u), z + (k >> 2))];
+                    qmin = std::min(qmin, q);
+                    qmax = std::max(qmax, q);
+                }
+                if (!gpu::brickVoxelHoldsZero(qmin, qmax)) continue;
+                for (uint32_t k = 0; k < 8; ++k) {
+                    uint32_t b = gpu::brickBlockOf(glm::uvec3(x + (k & 1u), y + ((k >> 1) & 1u), z + (k >> 2)));
+                    mask[b >> 5] |= 1u << (b & 31u);
+                }
+            }
+    if (pool.size() < gpu::BRICK_POOL_FIRST_WORD) pool.assign(gpu::BRICK_POOL_FIRST_WORD, 0u);
+    uint32_t offset = std::max<uint32_t>(pool[0], gpu::BRICK_POOL_FIRST_WORD);
+    pool.resize(offset);
+    uint32_t blocks = 0;
+    for (uint32_t b = 0; b < gpu::BRICK_BLOCKS; ++b) {
+        if (!((mask[b >> 5] >> (b & 31u)) & 1u)) continue;
+        ++blocks;
+        glm::uvec3 lo(b % gpu::BRICK_BLOCKS_PER_AXIS, (b / gpu::BRICK_BLOCKS_PER_AXIS) % gpu::BRICK_BLOCKS_PER_AXIS,
+                      b / (gpu::BRICK_BLOCKS_PER_AXIS * gpu::BRICK_BLOCKS_PER_AXIS));
+        int t[8];
+        for (uint32_t k = 0; k < 8; ++k) {
+            glm::uvec3 c = 2u * lo + glm::uvec3(k & 1u, (k >> 1) & 1u, k >> 2);
+            t[k] = texels[gpu::brickTexelIndex(0, c.x, c.y, c.z)];
+        }
+        pool.push_back(gpu::brickPackTexels(t[0], t[1], t[2], t[3]));
+        pool.push_back(gpu::brickPackTexels(t[4], t[5], t[6], t[7]));
+    }
+    pool[0] = uint32_t(pool.size());
+    pool[1] = uint32_t(pool.size());
+    for (uint32_t k = 0; k < 4; ++k) header[k] = mask[k];
+    header[gpu::BRICK_PREFIX_WORD] = gpu::brickPackPrefix(mask);
+    header[gpu::BRICK_POOL_OFFSET_WORD] = blocks == 0 ? gpu::BRICK_POOL_FIRST_WORD : offset;
+    header[gpu::BRICK_BOX_WORD] = brickSurfaceBox(texels);
+    header[gpu::BRICK_BLOCK_COUNT_WORD] = blocks;
+}
+
+std::vector<int> decodeBrickSlot(const uint32_t* header, const std::vector<uint32_t>& pool) {
+    gpu::BrickSlotView v;
+    v.mask = glm::uvec4(header[0], header[1], header[2], header[3]);
+    v.prefix = header[gpu::BRICK_PREFIX_WORD];
+    v.offset = header[gpu::BRICK_POOL_OFFSET_WORD];
+    std::vector<int> texels(gpu::BRICK_TEXELS, kBrickTexelNotStored);
+    for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i) {
+        glm::uvec3 t = gpu::brickTexelLocal(i);
+        uint32_t b = gpu::brickBlockOf(t);
+        if (!((v.mask[b >> 5] >> (b & 31u)) & 1u)) continue;
+        uint32_t w = b >> 5;
+        uint32_t rank = ((v.prefix >> (8u * w)) & 0xffu) + uint32_t(glm::bitCount(v.mask[w] & ((1u << (b & 31u)) - 1u)));
+        uint32_t k = gpu::brickBlockByte(t);
+        size_t at = size_t(v.offset) + size_t(rank) * gpu::BRICK_BLOCK_WORDS + (k >> 2);
+        if (at >= pool.size()) throw Error("decodeBrickSlot: block past the end of the brick pool");
+        texels[i] = gpu::brickWordTexel(pool[at], k & 3u);
+    }
+    return texels;
+}
+
 void runBrickWorkCpu(const gpu::FrameConstants& fc, const BrickPlan& plan, CpuBrickData& data) {
     data.slots = plan.slotTable;
     data.words.resize(size_t(plan.slotCount) * gpu::BRICK_SLOT_WORDS, 0u);
     data.active.resize(plan.slotCount, 0u);
+    // As the renderer does: a frame that rewrites every slot in use starts the pool afresh.
+    if (plan.allRefreshed || data.pool.size() < gpu::BRICK_POOL_FIRST_WORD) data.pool.assign(gpu::BRICK_POOL_FIRST_WORD, 0u);
     std::vector<int> texels(gpu::BRICK_TEXELS);
     for (const gpu::GpuBrickWork& w : plan.work) {
         float invVoxel = 1.0f / gpu::fetchBrickObject(gpu::fetchInstance(w.entry).objectIndex).voxelSize;
@@ -269,10 +339,7 @@ void runBrickWorkCpu(const gpu::FrameConstants& fc, const BrickPlan& plan, CpuBr
             texels[i] = gpu::brickQuantize(gpu::brickUpdateDistance(fc, w, gpu::brickTexelLocal(i)) * invVoxel);
             (texels[i] < 0 ? anyNegative : anyNonNegative) = true;
         }
-        uint32_t* slotWords = &data.words[size_t(w.slot) * gpu::BRICK_SLOT_WORDS];
-        for (uint32_t i = 0; i < gpu::BRICK_TEXEL_WORDS; ++i)
-            slotWords[i] = gpu::brickPackTexels(texels[4 * i], texels[4 * i + 1], texels[4 * i + 2], texels[4 * i + 3]);
-        slotWords[gpu::BRICK_BOX_WORD] = brickSurfaceBox(texels);
+        encodeBrickSlot(texels, &data.words[size_t(w.slot) * gpu::BRICK_SLOT_WORDS], data.pool);
         data.active[w.slot] = ((anyNegative && anyNonNegative) ? gpu::BRICK_ACTIVE_BIT : 0u) |
                               (w.count << gpu::BRICK_CONTRIBUTOR_SHIFT);
     }

@@ -37,6 +37,7 @@ struct BrickPlan {
     uint32_t ownSlots = 0;                  // slots in use that are not base slots
     BlendRegionStats regionStats;           // selective frames: the region search of this plan
     bool compacted = false;                 // slots were renumbered from 0: all in use are refreshed
+    bool allRefreshed = false;              // every slot the table names is refreshed this frame
 };
 
 class BrickScheduler {
@@ -52,8 +53,11 @@ public:
     // limitName says what sets the limit, for the message.
     // regions: the blend-region finder, needed by selective frames (FRAME_FLAG_BLEND_BRICKS);
     // their region statistics go to plan.regionStats.
+    // refreshAll: refresh every slot in use (base slots too), as when the blend changed; the
+    // renderer asks for it to rewrite its brick pool from the start (plan.allRefreshed).
     BrickPlan plan(const Scene& scene, FrameData& frame, BrickUpdate mode, uint64_t slotLimit = UINT64_MAX,
-                   const std::string& limitName = "the slot limit", const BlendRegionFinder* regions = nullptr);
+                   const std::string& limitName = "the slot limit", const BlendRegionFinder* regions = nullptr,
+                   bool refreshAll = false);
 
 private:
     static constexpr uint32_t kNoSlot = 0xFFFFFFFFu;
@@ -99,6 +103,17 @@ float brickRootBand(const gpu::GpuBrickObject& object, float scale);
 // The surface box word of a slot (BRICK_BOX_WORD) from its BRICK_TEXELS quantized texels, as the
 // update pass computes it.
 uint32_t brickSurfaceBox(const std::vector<int>& texels);
+
+// The slot header (BRICK_SLOT_WORDS words) and stored blocks of a brick's BRICK_TEXELS quantized
+// texels, as the update pass writes them (gpu_types.h): the blocks are appended to `pool` (its
+// word 0, the words in use, follows; pool must hold at least BRICK_POOL_FIRST_WORD words), and
+// header[BRICK_POOL_OFFSET_WORD] is where they start.
+void encodeBrickSlot(const std::vector<int>& texels, uint32_t* header, std::vector<uint32_t>& pool);
+
+// A slot's texels as the trace can read them: the stored ones, and kBrickTexelNotStored for each
+// texel of a block the slot does not store.
+constexpr int kBrickTexelNotStored = 1000;
+std::vector<int> decodeBrickSlot(const uint32_t* header, const std::vector<uint32_t>& pool);
 
 // The update pass on the CPU: runs every work item with the shared per-texel function and
 // writes slot words and active words into `data` (grown to plan.slotCount). Needs the frame's

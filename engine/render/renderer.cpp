@@ -9,7 +9,9 @@
 #include "shaders/meldrt_shaders.h"
 #include "shared/bindings.h"
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <chrono>
 #include <new>
 
@@ -82,6 +84,15 @@ struct Renderer::Impl {
     Buffer blendCells; // the regions' cell masks
     Buffer brickObjects, bricks, brickNodes, brickIndices, brickSlots, brickWords, brickActive, brickWork;
     uint32_t brickSlotCapacity = 0;
+    // The brick pool (gpu_types.h): the update pass allocates each refreshed slot's stored texel
+    // blocks there. A frame that rewrites every slot in use starts it afresh; others append, and
+    // the blocks their refreshes replace stay behind until a frame compacts the pool.
+    Buffer brickPool;
+    uint32_t brickPoolCapacity = 0;     // words
+    uint32_t brickPoolUsed = 0;         // words in use after the last frame
+    uint32_t brickPoolStart = 0;        // words in use before this frame's update
+    double brickPoolWordsPerWork = 64.0; // pool words a refreshed slot took, last frame (a guess before)
+    uint64_t brickPoolLimit = UINT64_MAX; // most words the budget and the largest buffer hold
     uint64_t brickSlotLimit = UINT64_MAX; // most slots the budget holds (set with the brick set)
     std::string brickSlotLimitName;       // what sets that limit, for the message
     uint32_t brickWorkGroups[2] = {0, 0};
@@ -133,6 +144,7 @@ struct Renderer::Impl {
         brickWords = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
         brickActive = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
         brickWork = makeStorageBuffer(ctx, std::vector<gpu::GpuBrickWork>(1), MemoryCategory::Other);
+        brickPool = makeStorageBuffer(ctx, std::vector<uint32_t>(gpu::BRICK_POOL_FIRST_WORD, 0u), MemoryCategory::Other);
         blendRegions = makeStorageBuffer(ctx, std::vector<gpu::GpuBlendRegion>(1), MemoryCategory::Other);
         blendBricks = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
         blendCells = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
@@ -156,11 +168,13 @@ struct Renderer::Impl {
         // below 2 GiB: llvmpipe addresses storage buffers with signed 32-bit offsets (a 2.9 GB
         // texel buffer crashed its shaders), and other drivers' storage ranges stop at 2-4 GiB.
         constexpr uint64_t kMaxTexelBufferBytes = (uint64_t(1) << 31) - 1;
-        uint64_t slotBytes = uint64_t(gpu::BRICK_SLOT_WORDS) * sizeof(uint32_t);
+        // A slot takes its header and at most every block of the pool.
+        uint64_t slotBytes = uint64_t(gpu::BRICK_SLOT_WORDS + gpu::BRICK_MAX_POOL_WORDS) * sizeof(uint32_t);
         uint64_t budget = ctx.deviceMemoryBudget() ? ctx.deviceMemoryBudget() : UINT64_MAX;
         uint64_t bufferCap = std::min<uint64_t>(ctx.maxBufferBytes(), kMaxTexelBufferBytes);
         bool bufferLimited = bufferCap < budget;
         brickSlotLimit = std::min<uint64_t>(budget, bufferCap) / slotBytes;
+        brickPoolLimit = std::min<uint64_t>(std::min<uint64_t>(budget, bufferCap) / sizeof(uint32_t), UINT32_MAX);
         brickSlotLimitName = bufferLimited ? "the largest slot buffer (" + formatBytes(bufferCap) +
                                                  ": maxBufferSize, and 2 GiB for 32-bit storage offsets)"
                                            : "the device-memory budget (" + formatBytes(budget) + ")";
@@ -233,6 +247,55 @@ struct Renderer::Impl {
         brickWorkGroups[1] = n == 0 ? 0 : (n + 65534u) / 65535u;
         if (n > 0) plan.work.resize(size_t(brickWorkGroups[0]) * brickWorkGroups[1], plan.work.back());
         refillStorageBuffer(ctx, brickWork, plan.work, MemoryCategory::BrickData);
+        preparePool(plan);
+    }
+
+    // Pool words this frame's refreshes are expected to take: the last frame's average per slot,
+    // plus an eighth and a margin (a frame that takes more is redone, renderFrameImpl).
+    uint64_t poolEstimate(const BrickPlan& plan) const {
+        if (plan.work.empty()) return 0;
+        return uint64_t(std::ceil(double(plan.work.size()) * brickPoolWordsPerWork * 1.125)) + 1024;
+    }
+
+    // Whether this frame's refreshes fit after the words in use (false: compact the pool).
+    bool poolHolds(const BrickPlan& plan) const {
+        return plan.allRefreshed || brickPoolUsed + poolEstimate(plan) <= brickPoolCapacity;
+    }
+
+    // Sizes the pool for the frame and sets its words in use and size (pool words 0 and 1).
+    // A frame that rewrites every slot in use starts the pool afresh, so the pool may be
+    // replaced without a copy and follows the regions down as well as up.
+    void preparePool(const BrickPlan& plan) {
+        brickPoolStart = plan.allRefreshed ? gpu::BRICK_POOL_FIRST_WORD : std::max(brickPoolUsed, gpu::BRICK_POOL_FIRST_WORD);
+        uint64_t need = uint64_t(brickPoolStart) + poolEstimate(plan);
+        bool grow = need > brickPoolCapacity;
+        bool shrink = plan.allRefreshed && brickPoolCapacity > 2 * need + 65536;
+        if (grow && !plan.allRefreshed)
+            throw Error("Hybrid-B: the brick pool must be compacted before it grows (poolHolds)");
+        if (grow || shrink || !brickPool || brickPoolCapacity == 0) {
+            if (need > brickPoolLimit)
+                throw ResourceError("", "instances",
+                                    "Hybrid-B needs a brick pool of " + formatBytes(need * sizeof(uint32_t)) + ", more than " +
+                                        brickSlotLimitName + " holds");
+            brickPool.reset();
+            brickPool = Buffer(ctx, VkDeviceSize(need) * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
+                               MemoryCategory::SdfRecalculated);
+            brickPoolCapacity = uint32_t(need); // uploadFrame binds it
+        }
+        uint32_t head[2] = {brickPoolStart, brickPoolCapacity};
+        brickPool.upload(head, sizeof(head));
+    }
+
+    // After the frame: the pool's words in use; false when the update ran out of pool (the slots
+    // that did not fit were written as holding no root, so the frame must be redone).
+    bool readPool(uint32_t work) {
+        uint32_t head[2] = {0, 0};
+        brickPool.download(head, sizeof(head));
+        if (work > 0 && head[0] >= brickPoolStart)
+            brickPoolWordsPerWork = std::max(1.0, double(head[0] - brickPoolStart) / double(work));
+        bool fits = head[0] <= brickPoolCapacity;
+        brickPoolUsed = fits ? head[0] : brickPoolStart;
+        return fits;
     }
 
     void createTimestamps() {
@@ -467,6 +530,7 @@ struct Renderer::Impl {
         buffers[gpu::BINDING_BLEND_CELLS] = &blendCells;
         buffers[gpu::BINDING_BRICK_BOX_JOBS] = &brickBoxJobs;
         buffers[gpu::BINDING_BRICK_AABBS] = &brickBoxAabbs;
+        buffers[gpu::BINDING_BRICK_POOL] = &brickPool;
         VkDescriptorBufferInfo infos[gpu::BINDING_COUNT];
         std::vector<VkWriteDescriptorSet> writes;
         for (uint32_t b = 0; b < gpu::BINDING_COUNT; ++b) {
@@ -636,25 +700,46 @@ void Renderer::renderFrameImpl(const FrameDesc& desc) {
                                    m.regionFinder.get());
     m.stats = FrameStats{};
     m.brickWorkGroups[0] = m.brickWorkGroups[1] = 0;
-    if (bricks) {
-        BrickPlan plan = m.brickScheduler->plan(m.scene, frame, desc.brickUpdate, m.brickSlotLimit, m.brickSlotLimitName,
-                                                m.regionFinder.get());
-        frame.regionStats = plan.regionStats;
-        m.stats.bricksUpdated = uint32_t(plan.work.size());
-        m.stats.bricksTotal = plan.bricksTotal;
-        m.stats.bricksSlotted = plan.ownSlots;
-        m.updateEntryRecords(frame, &plan);
-        m.uploadBrickPlan(std::move(plan));
-    } else {
-        m.updateEntryRecords(frame, nullptr);
+    // Hybrid-B: a frame whose refreshes overflow the brick pool is redone with every slot
+    // refreshed into a pool sized from what they asked for, so it fits the second time; the
+    // bound only guards against a bug.
+    constexpr uint32_t kMaxPoolRedos = 3;
+    for (bool refreshAll = false;; refreshAll = true) {
+        uint32_t work = 0;
+        if (bricks) {
+            auto planFrame = [&](bool all) {
+                return m.brickScheduler->plan(m.scene, frame, desc.brickUpdate, m.brickSlotLimit, m.brickSlotLimitName,
+                                              m.regionFinder.get(), all);
+            };
+            BrickPlan plan = planFrame(refreshAll);
+            // Blocks left behind by earlier refreshes fill the pool: compact it (every slot
+            // rewritten from the start) rather than grow it.
+            if (!m.poolHolds(plan)) {
+                plan = planFrame(true);
+                m.stats.brickPoolCompacted = true;
+            }
+            frame.regionStats = plan.regionStats;
+            work = uint32_t(plan.work.size());
+            m.stats.bricksUpdated = work;
+            m.stats.bricksTotal = plan.bricksTotal;
+            m.stats.bricksSlotted = plan.ownSlots;
+            m.updateEntryRecords(frame, &plan);
+            m.uploadBrickPlan(std::move(plan));
+        } else {
+            m.updateEntryRecords(frame, nullptr);
+        }
+        m.stats.regions = frame.regionStats;
+        m.stats.instanceBvhCpuMs = frame.instanceBvhMs;
+        m.stats.proximityCpuMs = frame.proximityMs;
+        m.uploadFrame(frame);
+        m.trace(frame.constants);
+        if (!bricks || m.readPool(work)) break;
+        if (++m.stats.brickPoolRedos > kMaxPoolRedos)
+            throw Error("Hybrid-B: the brick pool overflowed " + std::to_string(kMaxPoolRedos) + " times in one frame");
     }
-    m.stats.regions = frame.regionStats;
+    if (bricks) m.stats.brickPoolWords = m.brickPoolUsed;
     m.lastRegions = frame.regions;
     m.lastRegionCells = frame.regionCells;
-    m.stats.instanceBvhCpuMs = frame.instanceBvhMs;
-    m.stats.proximityCpuMs = frame.proximityMs;
-    m.uploadFrame(frame);
-    m.trace(frame.constants);
     m.outWidth = desc.width;
     m.outHeight = desc.height;
     m.stats.frameCpuMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
@@ -697,12 +782,18 @@ BrickSnapshot Renderer::brickSnapshot() const {
     m.brickWords.download(out.words.data(), out.words.size() * sizeof(uint32_t));
     out.active.resize(m.brickSlotCapacity);
     m.brickActive.download(out.active.data(), out.active.size() * sizeof(uint32_t));
+    out.pool.resize(m.brickPoolCapacity);
+    if (!out.pool.empty()) m.brickPool.download(out.pool.data(), out.pool.size() * sizeof(uint32_t));
     if (m.rt && !m.lastBoxJobs.empty()) {
         out.boxJobs = m.lastBoxJobs;
         out.boxAabbs.resize(size_t(m.lastBoxJobs[0]) * 6);
         m.brickBoxAabbs.download(out.boxAabbs.data(), out.boxAabbs.size() * sizeof(float));
     }
     return out;
+}
+
+void Renderer::setBrickPoolEstimate(double wordsPerRefresh) {
+    impl_->brickPoolWordsPerWork = std::max(1.0, wordsPerRefresh);
 }
 
 const MemoryStats& Renderer::memory() const { return impl_->ctx.memoryStats(); }

@@ -29,6 +29,9 @@ struct FrameStats {
     uint32_t bricksUpdated = 0;     // Hybrid-B: bricks refreshed this frame
     uint32_t bricksTotal = 0;       // Hybrid-B: bricks of all instances
     uint32_t bricksSlotted = 0;     // Hybrid-B: bricks with a slot of their own (base slots excluded)
+    uint32_t brickPoolWords = 0;    // Hybrid-B: brick pool words in use after the frame (stored texel blocks)
+    uint32_t brickPoolRedos = 0;    // Hybrid-B: times the frame was redone because the pool overflowed
+    bool brickPoolCompacted = false; // Hybrid-B: the pool was full, so every slot in use was refreshed into it afresh
     BlendRegionStats regions;       // selective scheme: the blend regions of the frame
     // selective scheme, rt: wall clock of the region BLAS build (Hybrid-A), or of preparing the
     // entry records and the brick BLASes' jobs (Hybrid-B, whose builds run on the device)
@@ -39,8 +42,9 @@ struct FrameStats {
 struct BrickSnapshot {
     const BrickSetData* set = nullptr; // owned by the renderer
     std::vector<uint32_t> slots;       // slot table of the last Hybrid-B frame (may hold a tail past it)
-    std::vector<uint32_t> words;       // every slot's words (8-bit texel distances)
+    std::vector<uint32_t> words;       // every slot's header (gpu_types.h)
     std::vector<uint32_t> active;      // every slot's active word
+    std::vector<uint32_t> pool;        // the brick pool: [words in use, size], then the stored texel blocks
     // rt, selective scheme: the last box pass's jobs ([count, (entry, brick within its object)
     // per job]) and the AABBs it wrote (6 floats a job); empty when no frame rebuilt a BLAS.
     std::vector<uint32_t> boxJobs;
@@ -74,6 +78,9 @@ public:
     const std::vector<gpu::GpuBlendRegion>& lastRegions() const;
     const std::vector<uint32_t>& lastRegionCells() const; // their cell masks
     BrickSnapshot brickSnapshot() const;
+    // Hybrid-B: the pool words per refreshed slot that the next frame's pool size assumes (the
+    // last frame's figure, 64 before the first). For tests of the pool's overflow path.
+    void setBrickPoolEstimate(double wordsPerRefresh);
     // Live GPU memory of this renderer's context by category (one renderer per context gives
     // that renderer's figures).
     const MemoryStats& memory() const;

@@ -175,6 +175,7 @@ GpuBrick fetchBrick(uint i) { return at(boundBricks().set->bricks, i, "brick"); 
 uint fetchBrickSlot(uint i) { return at(boundBricks().slots, i, "slot table"); }
 uint fetchBrickWord(uint i) { return at(boundBricks().words, i, "slot word"); }
 uint fetchBrickActive(uint i) { return at(boundBricks().active, i, "active"); }
+uint fetchBrickPoolWord(uint i) { return at(boundBricks().pool, i, "brick pool word"); }
 BvhNode fetchBrickNode(uint i) { return at(boundBricks().set->nodes, i, "brick node"); }
 uint fetchBrickIndex(uint i) { return at(boundBricks().set->indices, i, "brick index"); }
 } // namespace meldrt::gpu

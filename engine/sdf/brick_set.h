@@ -47,8 +47,9 @@ std::vector<float> brickOwnValues(const BrickSetData& set, uint32_t objectIndex,
 struct CpuBrickData {
     const BrickSetData* set = nullptr;
     std::vector<uint32_t> slots;     // slot table (entry offsets in GpuInstance::brickSlotOffset)
-    std::vector<uint32_t> words;     // BRICK_SLOT_WORDS per slot (8-bit texel distances)
+    std::vector<uint32_t> words;     // BRICK_SLOT_WORDS per slot: its header (gpu_types.h)
     std::vector<uint32_t> active;    // per slot
+    std::vector<uint32_t> pool;      // the brick pool: [words in use, size], then the stored texel blocks
 
     class Bind {
     public:

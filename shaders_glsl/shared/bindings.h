@@ -23,7 +23,7 @@ SHARED_CONST uint BINDING_INSTANCE_BOUNDS = 14;  // GpuBox per instance: padded 
 SHARED_CONST uint BINDING_BRICK_OBJECTS = 15;   // GpuBrickObject per scene object (Hybrid-B)
 SHARED_CONST uint BINDING_BRICKS = 16;          // GpuBrick: all objects' candidate bricks
 SHARED_CONST uint BINDING_BRICK_SLOTS = 17;     // uint slot per (procedural entry, brick), see GpuInstance
-SHARED_CONST uint BINDING_BRICK_TEXELS = 18;    // BRICK_SLOT_WORDS words a slot: 8-bit distances of its texels (gpu_types.h)
+SHARED_CONST uint BINDING_BRICK_TEXELS = 18;    // BRICK_SLOT_WORDS words a slot: the header of its sparse texels (gpu_types.h)
 SHARED_CONST uint BINDING_BRICK_ACTIVE = 19;    // uint per slot: 1 when its texels change sign
 SHARED_CONST uint BINDING_BRICK_NODES = 20;     // BvhNode: per-object brick BVHs (compute backend)
 SHARED_CONST uint BINDING_BRICK_INDICES = 21;   // brick indices referenced by their leaves
@@ -41,8 +41,9 @@ SHARED_CONST uint BINDING_BRICK_BOX_JOBS = 26; // rt, selective Hybrid-B: [count
 #if defined(__cplusplus) || defined(MELDRT_BRICK_BOXES_PASS)
 SHARED_CONST uint BINDING_BRICK_AABBS = 27;    // ... and its output: one VkAabbPositionsKHR (6 floats) per job
 #endif
+SHARED_CONST uint BINDING_BRICK_POOL = 28;     // uint: the stored texel blocks of every slot (gpu_types.h)
 #ifdef __cplusplus
-SHARED_CONST uint BINDING_COUNT = 28;
+SHARED_CONST uint BINDING_COUNT = 29;
 #endif
 
 // Far end of every primary and shadow ray (finite: both backends treat it the same way).

@@ -13,7 +13,8 @@ MELDRT_NAMESPACE_BEGIN
 #ifdef __cplusplus
 GpuBrickObject fetchBrickObject(uint objectIndex);
 GpuBrick fetchBrick(uint brick);
-uint fetchBrickWord(uint i); // word i of the slot storage (brick_trace.h)
+uint fetchBrickWord(uint i);     // word i of the slot headers (brick_trace.h)
+uint fetchBrickPoolWord(uint i); // word i of the brick pool (the slots' stored texel blocks)
 #endif
 
 // A DDA through 9^3 voxels visits at most 9 + 9 + 9 - 2 cells; the loop bound leaves a margin.
@@ -118,26 +119,99 @@ SHARED_INLINE float brickUpdateDistance(IN(FrameConstants) fc, IN(GpuBrickWork) 
     return evalBlendedDistance(pWorld, list, fc.blendOperator, fc.blendRadius, false) / max(inst.scale, 1e-12f);
 }
 
-// Distance (voxel units) a slot stores at texel t.
-SHARED_INLINE float brickTexelDistance(uint slot, IN(ivec3) t) {
-    uint i = brickTexelIndex(0u, uint(t.x), uint(t.y), uint(t.z));
-    return brickDequantize(brickWordTexel(fetchBrickWord(slot * BRICK_SLOT_WORDS + (i >> 2u)), i & 3u));
+// Block (gpu_types.h) of texel t (0..9 per axis).
+SHARED_INLINE uint brickBlockOf(IN(uvec3) t) {
+    return (t.x >> 1u) + BRICK_BLOCKS_PER_AXIS * ((t.y >> 1u) + BRICK_BLOCKS_PER_AXIS * (t.z >> 1u));
+}
+
+// Byte k (0..7) of a block holds its texel (k & 1, k >> 1 & 1, k >> 2).
+SHARED_INLINE uint brickBlockByte(IN(uvec3) t) {
+    return (t.x & 1u) | ((t.y & 1u) << 1u) | ((t.z & 1u) << 2u);
+}
+
+// Stored blocks before mask word w, from the blocks of each mask word (the prefix word).
+SHARED_INLINE uint brickPackPrefix(IN(uvec4) mask) {
+    uint a = uint(bitCount(mask.x));
+    uint b = a + uint(bitCount(mask.y));
+    uint c = b + uint(bitCount(mask.z));
+    return (a << 8u) | (b << 16u) | (c << 24u);
+}
+
+// What the trace reads of a slot's header, once per brick.
+struct BrickSlotView {
+    uvec4 mask;  // stored blocks (bit b & 31 of word b >> 5)
+    uint prefix; // BRICK_PREFIX_WORD
+    uint offset; // pool word of the first stored block
+};
+
+SHARED_INLINE BrickSlotView brickSlotView(uint slot) {
+    uint base = slot * BRICK_SLOT_WORDS;
+    BrickSlotView v;
+    v.mask = uvec4(fetchBrickWord(base), fetchBrickWord(base + 1u), fetchBrickWord(base + 2u), fetchBrickWord(base + 3u));
+    v.prefix = fetchBrickWord(base + BRICK_PREFIX_WORD);
+    v.offset = fetchBrickWord(base + BRICK_POOL_OFFSET_WORD);
+    return v;
+}
+
+SHARED_INLINE bool brickBlockStored(IN(BrickSlotView) v, uint bx, uint by, uint bz) {
+    uint b = bx + BRICK_BLOCKS_PER_AXIS * (by + BRICK_BLOCKS_PER_AXIS * bz);
+    return ((v.mask[b >> 5u] >> (b & 31u)) & 1u) != 0u;
+}
+
+// Whether every corner of voxel `cell` is stored. Each voxel that can hold a root is (the update
+// pass stores the blocks of its corners), so a voxel that is not cannot hold one: the trace
+// passes over it without reading a texel.
+SHARED_INLINE bool brickVoxelStored(IN(BrickSlotView) v, IN(uvec3) cell) {
+    uvec3 lo = cell >> 1u;
+    uvec3 hi = (cell + uvec3(1u)) >> 1u;
+    return brickBlockStored(v, lo.x, lo.y, lo.z) && brickBlockStored(v, hi.x, lo.y, lo.z) &&
+           brickBlockStored(v, lo.x, hi.y, lo.z) && brickBlockStored(v, hi.x, hi.y, lo.z) &&
+           brickBlockStored(v, lo.x, lo.y, hi.z) && brickBlockStored(v, hi.x, lo.y, hi.z) &&
+           brickBlockStored(v, lo.x, hi.y, hi.z) && brickBlockStored(v, hi.x, hi.y, hi.z);
+}
+
+// Pool word of stored block b: blocks lie in mask order, BRICK_BLOCK_WORDS words each.
+SHARED_INLINE uint brickBlockWord(IN(BrickSlotView) v, uint b) {
+    uint w = b >> 5u;
+    uint rank = ((v.prefix >> (8u * w)) & 0xffu) + uint(bitCount(v.mask[w] & ((1u << (b & 31u)) - 1u)));
+    return v.offset + rank * BRICK_BLOCK_WORDS;
+}
+
+// Quantized value of texel t of a slot; its block must be stored (brickVoxelStored).
+SHARED_INLINE int brickStoredTexel(IN(BrickSlotView) v, IN(uvec3) t) {
+    uint k = brickBlockByte(t);
+    return brickWordTexel(fetchBrickPoolWord(brickBlockWord(v, brickBlockOf(t)) + (k >> 2u)), k & 3u);
 }
 
 // Distance (voxel units) of texel corner k of voxel `cell`: (x + (k & 1), y + (k >> 1 & 1),
 // z + (k >> 2)), voxel_cubic.h's order.
-SHARED_INLINE float brickCornerDistance(uint slot, IN(uvec3) cell, uint k) {
-    ivec3 t = ivec3(cell) + ivec3(int(k & 1u), int((k >> 1u) & 1u), int(k >> 2u));
-    return brickTexelDistance(slot, t);
+SHARED_INLINE float brickCornerDistance(IN(BrickSlotView) v, IN(uvec3) cell, uint k) {
+    uvec3 t = cell + uvec3(k & 1u, (k >> 1u) & 1u, k >> 2u);
+    return brickDequantize(brickStoredTexel(v, t));
 }
 
-// The 8 corner distances of voxel `cell` of a slot, in voxel units, in voxel_cubic.h's order.
-// Straight-line reads: this runs at every DDA step (a loop here cost run time, not compile time).
-SHARED_INLINE void brickVoxelCorners(uint slot, IN(uvec3) cell, OUT(vec4) lo, OUT(vec4) hi) {
-    lo = vec4(brickCornerDistance(slot, cell, 0u), brickCornerDistance(slot, cell, 1u), brickCornerDistance(slot, cell, 2u),
-              brickCornerDistance(slot, cell, 3u));
-    hi = vec4(brickCornerDistance(slot, cell, 4u), brickCornerDistance(slot, cell, 5u), brickCornerDistance(slot, cell, 6u),
-              brickCornerDistance(slot, cell, 7u));
+// The two corners (x and x + 1) of voxel `cell` on its row (dy, dz) of corners: one block's
+// place per row, since a voxel that spans two blocks along x spans neighbours in mask order
+// (both stored: the next block's place follows).
+SHARED_INLINE vec2 brickRowCorners(IN(BrickSlotView) v, IN(uvec3) cell, uint dy, uint dz) {
+    uvec3 t = cell + uvec3(0u, dy, dz);
+    uint word = brickBlockWord(v, brickBlockOf(t));
+    uint k0 = brickBlockByte(t);
+    uint k1 = k0 ^ 1u;
+    uint word1 = word + ((cell.x & 1u) != 0u ? BRICK_BLOCK_WORDS : 0u);
+    return vec2(brickDequantize(brickWordTexel(fetchBrickPoolWord(word + (k0 >> 2u)), k0 & 3u)),
+                brickDequantize(brickWordTexel(fetchBrickPoolWord(word1 + (k1 >> 2u)), k1 & 3u)));
+}
+
+// The 8 corner distances of a stored voxel `cell` of a slot, in voxel units, in voxel_cubic.h's
+// order. Straight-line reads: a loop here cost run time, not compile time.
+SHARED_INLINE void brickVoxelCorners(IN(BrickSlotView) v, IN(uvec3) cell, OUT(vec4) lo, OUT(vec4) hi) {
+    vec2 r00 = brickRowCorners(v, cell, 0u, 0u);
+    vec2 r10 = brickRowCorners(v, cell, 1u, 0u);
+    vec2 r01 = brickRowCorners(v, cell, 0u, 1u);
+    vec2 r11 = brickRowCorners(v, cell, 1u, 1u);
+    lo = vec4(r00.x, r00.y, r10.x, r10.y);
+    hi = vec4(r01.x, r01.y, r11.x, r11.y);
 }
 
 MELDRT_NAMESPACE_END

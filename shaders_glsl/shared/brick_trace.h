@@ -6,9 +6,10 @@
 //
 // Storage. Bricks are per object (GpuBrick, object space, shared by its instances); the values
 // are per (instance, brick) through one indirection, the slot table: entry e's brick b reads
-// slot fetchBrickSlot(inst.brickSlotOffset + b - firstBrick). A slot holds BRICK_SLOT_WORDS
-// words, the 8-bit distances (voxel units) of its texels and the box of its voxels that can hold
-// a root (gpu_types.h), and one active word.
+// slot fetchBrickSlot(inst.brickSlotOffset + b - firstBrick). A slot holds the 8-bit distances
+// (voxel units) of the texels that the trace reads, the corners of its voxels that can hold a
+// root, in blocks of the brick pool, and the box of those voxels (gpu_types.h), plus one active
+// word.
 // Normals are computed at the hit (brickSurface).
 // Thesis scheme: bricks that no other instance reaches share their object's "base" slot (the
 // unblended field). Selective scheme: only bricks of the blend regions have a slot at all (see
@@ -22,7 +23,8 @@
 //   GpuBrickObject fetchBrickObject(uint objectIndex);
 //   GpuBrick fetchBrick(uint brick);
 //   uint fetchBrickSlot(uint i);
-//   uint fetchBrickWord(uint i);     // word i of the slot storage
+//   uint fetchBrickWord(uint i);     // word i of the slot headers
+//   uint fetchBrickPoolWord(uint i); // word i of the brick pool
 //   uint fetchBrickActive(uint slot);
 //   BvhNode fetchBrickNode(uint i);   // compute backend / C++ only
 //   uint fetchBrickIndex(uint i);
@@ -101,6 +103,7 @@ SHARED_INLINE bool traceBrickSlot(IN(GpuInstance) inst, IN(GpuBrickObject) bo, I
     uvec3 boxHi;
     brickUnpackBox(boxWord, boxLo, boxHi);
     if (!clipToVoxelBox(o, d, vec3(boxLo), vec3(boxHi + uvec3(1u)), tIn, tOut)) return false;
+    BrickSlotView view = brickSlotView(slot);
     vec3 invDir = bvhSafeInverse(d);
     ivec3 cellLo = ivec3(boxLo);
     ivec3 cellHi = ivec3(boxHi);
@@ -120,12 +123,14 @@ SHARED_INLINE bool traceBrickSlot(IN(GpuInstance) inst, IN(GpuBrickObject) bo, I
     int maxSteps = min(int(bo.ddaMaxSteps), BRICK_DDA_MAX_STEPS);
     for (int i = 0; i < maxSteps; ++i) {
         float tCellOut = min(min(min(tNext.x, tNext.y), tNext.z), tOut);
-        vec4 lo;
-        vec4 hi;
-        brickVoxelCorners(slot, uvec3(cell), lo, hi);
+        vec4 lo = vec4(1.0f);
+        vec4 hi = vec4(1.0f);
+        // A voxel without all its corners stored cannot hold a root (brickVoxelStored).
+        bool stored = brickVoxelStored(view, uvec3(cell));
+        if (stored) brickVoxelCorners(view, uvec3(cell), lo, hi);
         float vmin = min(min(min(lo.x, lo.y), min(lo.z, lo.w)), min(min(hi.x, hi.y), min(hi.z, hi.w)));
         float vmax = max(max(max(lo.x, lo.y), max(lo.z, lo.w)), max(max(hi.x, hi.y), max(hi.z, hi.w)));
-        if (vmin <= VOXEL_CUBIC_ZERO_EPS && vmax >= -VOXEL_CUBIC_ZERO_EPS) {
+        if (stored && vmin <= VOXEL_CUBIC_ZERO_EPS && vmax >= -VOXEL_CUBIC_ZERO_EPS) {
             // Re-centre the cubic on the cell entry: the weights stay convex inside the voxel.
             vec3 local = o + tCell * d - vec3(cell);
             vec4 c = voxelCubicCoefficients(lo, hi, local, d);
@@ -153,14 +158,35 @@ SHARED_INLINE bool traceBrickSlot(IN(GpuInstance) inst, IN(GpuBrickObject) bo, I
     return false;
 }
 
-// World-space unit gradient of a slot's trilinear field at object point pObject (the field's
-// true surface normal there; at a root reached from outside it faces the ray).
+// World-space unit gradient of a slot's trilinear field at a root at object point pObject (the
+// field's true surface normal there; at a root reached from outside it faces the ray); zero if
+// no stored voxel holds the point.
 SHARED_INLINE vec3 brickGradient(IN(GpuInstance) inst, IN(GpuBrickObject) bo, IN(GpuBrick) b, uint slot, IN(vec3) pObject) {
     vec3 q = (pObject - b.lo) / bo.voxelSize;
-    uvec3 cell = uvec3(clamp(ivec3(floor(q)), ivec3(0), ivec3(int(BRICK_VOXELS) - 1)));
+    ivec3 cell = clamp(ivec3(floor(q)), ivec3(0), ivec3(int(BRICK_VOXELS) - 1));
+    BrickSlotView view = brickSlotView(slot);
+    if (!brickVoxelStored(view, uvec3(cell))) {
+        // A root on a face between voxels can round into the neighbour of the voxel that holds
+        // it; that voxel's corners are stored. Try the neighbours across the faces near q.
+        vec3 f = q - vec3(cell);
+        ivec3 across = ivec3(f.x < 0.5f ? -1 : 1, f.y < 0.5f ? -1 : 1, f.z < 0.5f ? -1 : 1);
+        bvec3 near = lessThan(min(f, vec3(1.0f) - f), vec3(0.01f));
+        bool found = false;
+        for (uint k = 1u; k < 8u && !found; ++k) {
+            bvec3 flip = bvec3((k & 1u) != 0u, (k & 2u) != 0u, (k & 4u) != 0u);
+            if ((flip.x && !near.x) || (flip.y && !near.y) || (flip.z && !near.z)) continue;
+            ivec3 c = cell + ivec3(flip.x ? across.x : 0, flip.y ? across.y : 0, flip.z ? across.z : 0);
+            if (any(lessThan(c, ivec3(0))) || any(greaterThan(c, ivec3(int(BRICK_VOXELS) - 1)))) continue;
+            if (brickVoxelStored(view, uvec3(c))) {
+                cell = c;
+                found = true;
+            }
+        }
+        if (!found) return vec3(0.0f);
+    }
     vec4 lo;
     vec4 hi;
-    brickVoxelCorners(slot, cell, lo, hi);
+    brickVoxelCorners(view, uvec3(cell), lo, hi);
     vec3 g = voxelTrilinearGradient(lo, hi, clamp(q - vec3(cell), vec3(0.0f), vec3(1.0f)));
     return sdfSafeNormalize(mat3(inst.worldFromObject) * g, vec3(0.0f, 1.0f, 0.0f));
 }
@@ -367,6 +393,7 @@ SHARED_INLINE SurfacePoint brickSurface(IN(FrameConstants) fc, IN(Ray) ray, uint
     vec3 pObject = vec3(inst.objectFromWorld * vec4(s.position, 1.0f));
     s.geometricNormal = brickGradient(inst, bo, b, slot, pObject);
     FieldSample field = evalBlendedField(s.position, list, fc.blendOperator, fc.blendRadius, false);
+    if (s.geometricNormal == vec3(0.0f)) s.geometricNormal = field.normal; // no stored voxel there
     s.shadingNormal = field.normal;
     // Where the brick's surface and the field's differ in direction (sharp edges, thin parts),
     // the field's normal can turn away from the viewer (dark dots along silhouettes); the

@@ -109,17 +109,33 @@ SHARED_CONST uint BRICK_VOXELS = 9u;
 SHARED_CONST uint BRICK_TEXELS_PER_AXIS = 10u;
 SHARED_CONST uint BRICK_TEXELS = 1000u;
 // A slot stores the blended distance on the brick's 10^3 texels as 8-bit signed fixed point in
-// voxel units, four per word (BRICK_TEXEL_WORDS words), then one word with the box of the voxels
-// that can hold a root (BRICK_BOX_WORD): BRICK_SLOT_WORDS words, 1004 bytes a slot. Normals are not stored:
-// the trace takes the geometric normal from the trilinear gradient of the hit voxel's corners and
-// shades with the blended field's own normal there (brick_trace.h). Distances are clamped to
-// +-BRICK_DISTANCE_RANGE voxels, in steps of 1/31.75 voxel. Only the corners of a voxel that
-// changes sign are read for a root or a normal, and those lie within sqrt(3) L voxels of 0 for a
+// voxel units, sparsely: the trace reads only the corners of voxels that change sign (a root, and
+// the normal there), so only those are kept. The texels are grouped in 5^3 blocks of 2^3 texels;
+// a block is stored when it holds a corner of such a voxel. A slot is a header of
+// BRICK_SLOT_WORDS words (brick_layout.h): a 125-bit mask of the stored blocks (words 0-3), the
+// number of stored blocks before each mask word (BRICK_PREFIX_WORD, a byte each), the first word
+// of its blocks in the brick pool (BRICK_POOL_OFFSET_WORD), the box of the voxels that can hold a
+// root (BRICK_BOX_WORD) and the number of stored blocks (BRICK_BLOCK_COUNT_WORD). The blocks lie
+// in the pool (BINDING_BRICK_POOL), BRICK_BLOCK_WORDS words each in mask order, texel (x, y, z)
+// of a block in byte (x & 1) | (y & 1) << 1 | (z & 1) << 2. The update pass allocates them there
+// (brick_update.comp): pool word 0 counts the words in use, word 1 is the pool's size in words.
+// Normals are not stored: the trace takes the geometric normal from the trilinear gradient of the
+// hit voxel's corners and shades with the blended field's own normal there (brick_trace.h).
+// Distances are clamped to +-BRICK_DISTANCE_RANGE voxels, in steps of 1/31.75 voxel. Only the
+// corners of a voxel that changes sign are read, and those lie within sqrt(3) L voxels of 0 for a
 // field of Lipschitz constant L (1 for an exact distance; the bench's Suzanne grid reaches 1.83):
 // the clamp keeps every sign and leaves those corners exact up to the step.
-SHARED_CONST uint BRICK_TEXEL_WORDS = 250u;
-SHARED_CONST uint BRICK_BOX_WORD = 250u; // word of a slot holding brickPackBox of its surface voxels
-SHARED_CONST uint BRICK_SLOT_WORDS = 251u;
+SHARED_CONST uint BRICK_BLOCKS_PER_AXIS = 5u;
+SHARED_CONST uint BRICK_BLOCKS = 125u;
+SHARED_CONST uint BRICK_BLOCK_WORDS = 2u;
+SHARED_CONST uint BRICK_PREFIX_WORD = 4u;
+SHARED_CONST uint BRICK_POOL_OFFSET_WORD = 5u;
+SHARED_CONST uint BRICK_BOX_WORD = 6u; // brickPackBox of the voxels that can hold a root
+SHARED_CONST uint BRICK_BLOCK_COUNT_WORD = 7u;
+SHARED_CONST uint BRICK_SLOT_WORDS = 8u;
+SHARED_CONST uint BRICK_POOL_FIRST_WORD = 2u; // pool words 0 and 1: words in use, size
+// The most pool words one slot takes (every block stored).
+SHARED_CONST uint BRICK_MAX_POOL_WORDS = 250u;
 // The box word of a slot with no voxel whose corners straddle zero (brickVoxelHoldsZero).
 SHARED_CONST uint BRICK_BOX_EMPTY = 0xFFFFFFFFu;
 SHARED_CONST float BRICK_DISTANCE_RANGE = 4.0f;

@@ -40,6 +40,7 @@ layout(set = 0, binding = BINDING_BRICK_SLOTS, scalar) MELDRT_READONLY buffer Br
 // Written by the update pass (brick_update.comp), read by the trace.
 layout(set = 0, binding = BINDING_BRICK_TEXELS, scalar) MELDRT_TRACE_READONLY buffer BrickWordBuffer { uint brickWords[]; };
 layout(set = 0, binding = BINDING_BRICK_ACTIVE, scalar) MELDRT_TRACE_READONLY buffer BrickActiveBuffer { uint brickActive[]; };
+layout(set = 0, binding = BINDING_BRICK_POOL, scalar) MELDRT_TRACE_READONLY buffer BrickPoolBuffer { uint brickPool[]; };
 layout(set = 0, binding = BINDING_BRICK_NODES, scalar) MELDRT_READONLY buffer BrickNodeBuffer { BvhNode brickNodes[]; };
 layout(set = 0, binding = BINDING_BRICK_INDICES, scalar) MELDRT_READONLY buffer BrickIndexBuffer { uint brickIndices[]; };
 layout(set = 0, binding = BINDING_BRICK_WORK, scalar) MELDRT_READONLY buffer BrickWorkBuffer { GpuBrickWork brickWork[]; };
@@ -76,6 +77,7 @@ GpuBrick fetchBrick(uint i) { return bricks[i]; }
 uint fetchBrickSlot(uint i) { return brickSlots[i]; }
 uint fetchBrickWord(uint i) { return brickWords[i]; }
 uint fetchBrickActive(uint i) { return brickActive[i]; }
+uint fetchBrickPoolWord(uint i) { return brickPool[i]; }
 BvhNode fetchBrickNode(uint i) { return brickNodes[i]; }
 uint fetchBrickIndex(uint i) { return brickIndices[i]; }
 

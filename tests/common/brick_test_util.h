@@ -9,6 +9,8 @@
 #include "sdf/cpu_sdf_data.h"
 #include "shared/brick_layout.h"
 
+#include <algorithm>
+#include <cstdlib>
 #include <memory>
 #include <vector>
 
@@ -31,12 +33,26 @@ inline BrickPlan runCpuBrickFrame(const Scene& scene, const SdfSceneData& fields
     return plan;
 }
 
-// The 8-bit texel distances (in steps) that slot `slot` of a slot-word array stores.
-inline std::vector<int> slotTexels(const std::vector<uint32_t>& words, uint32_t slot) {
-    std::vector<int> texels(gpu::BRICK_TEXELS);
-    for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i)
-        texels[i] = gpu::brickWordTexel(words[size_t(slot) * gpu::BRICK_SLOT_WORDS + i / 4], i & 3u);
-    return texels;
+// The 8-bit texel distances (in steps) that slot `slot` stores (decodeBrickSlot: kBrickTexelNotStored
+// where it stores none), from its header in `words` and its blocks in `pool`.
+inline std::vector<int> slotTexels(const std::vector<uint32_t>& words, const std::vector<uint32_t>& pool, uint32_t slot) {
+    return decodeBrickSlot(&words[size_t(slot) * gpu::BRICK_SLOT_WORDS], pool);
+}
+
+// Two slots' texels side by side: the largest difference where both store a texel, and the
+// texels that one stores and the other does not.
+struct SlotDifference {
+    int worst = 0;
+    uint32_t storedInOneOnly = 0;
+};
+inline SlotDifference compareSlotTexels(const std::vector<int>& a, const std::vector<int>& b) {
+    SlotDifference d;
+    for (size_t i = 0; i < a.size(); ++i) {
+        bool sa = a[i] != kBrickTexelNotStored, sb = b[i] != kBrickTexelNotStored;
+        if (sa != sb) ++d.storedInOneOnly;
+        else if (sa) d.worst = std::max(d.worst, std::abs(a[i] - b[i]));
+    }
+    return d;
 }
 
 } // namespace meldrt::test

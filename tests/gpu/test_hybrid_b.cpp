@@ -71,7 +71,7 @@ TEST_CASE("the GPU brick update equals the C++ update on every stored distance",
         REQUIRE(gpuState.slots.size() >= plan.slotTable.size());
         for (size_t i = 0; i < plan.slotTable.size(); ++i) REQUIRE(gpuState.slots[i] == plan.slotTable[i]);
         int worstValue = 0;
-        uint32_t activeMismatch = 0, boxMismatch = 0, nearZero = 0, checkedSlots = 0;
+        uint32_t activeMismatch = 0, boxMismatch = 0, nearZero = 0, checkedSlots = 0, storedTexels = 0;
         std::vector<bool> seen(plan.slotCount, false);
         uint32_t noSlot = 0; // selective: bricks outside the blend regions
         for (uint32_t slot : plan.slotTable) {
@@ -82,21 +82,28 @@ TEST_CASE("the GPU brick update equals the C++ update on every stored distance",
             if (seen[slot]) continue;
             seen[slot] = true;
             ++checkedSlots;
-            std::vector<int> g = slotTexels(gpuState.words, slot), c = slotTexels(cpu.words, slot);
+            std::vector<int> g = slotTexels(gpuState.words, gpuState.pool, slot), c = slotTexels(cpu.words, cpu.pool, slot);
+            SlotDifference diff = compareSlotTexels(g, c);
+            worstValue = std::max(worstValue, diff.worst);
             bool ambiguous = false;
             for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i) {
-                worstValue = std::max(worstValue, std::abs(g[i] - c[i]));
-                ambiguous = ambiguous || std::abs(c[i]) <= 1;
+                ambiguous = ambiguous || (c[i] != kBrickTexelNotStored && std::abs(c[i]) <= 1);
+                storedTexels += c[i] != kBrickTexelNotStored;
             }
             // A sign may flip between GPU and CPU only for a texel within rounding of zero.
             if (gpuState.active[slot] != cpu.active[slot]) ++(ambiguous ? nearZero : activeMismatch);
-            // So may the surface box, which the same values decide.
-            size_t box = size_t(slot) * gpu::BRICK_SLOT_WORDS + gpu::BRICK_BOX_WORD;
-            if (gpuState.words[box] != cpu.words[box]) ++(ambiguous ? nearZero : boxMismatch);
+            // So may the surface box and the stored blocks, which the same values decide.
+            const uint32_t* hg = &gpuState.words[size_t(slot) * gpu::BRICK_SLOT_WORDS];
+            const uint32_t* hc = &cpu.words[size_t(slot) * gpu::BRICK_SLOT_WORDS];
+            bool sameHeader = diff.storedInOneOnly == 0;
+            for (uint32_t w = 0; w < gpu::BRICK_SLOT_WORDS; ++w)
+                if (w != gpu::BRICK_POOL_OFFSET_WORD) sameHeader = sameHeader && hg[w] == hc[w];
+            if (!sameHeader) ++(ambiguous ? nearZero : boxMismatch);
         }
         INFO(toString(backend) << " " << toString(mode) << " " << toString(scheme) << ": " << checkedSlots
-                               << " slots, " << noSlot << " bricks without one, worst difference " << worstValue
-                               << " 8-bit steps");
+                               << " slots, " << noSlot << " bricks without one, " << storedTexels
+                               << " stored texels, worst difference " << worstValue << " 8-bit steps");
+        CHECK(storedTexels > checkedSlots * 50);
         CHECK(checkedSlots > (scheme == HybridScheme::Thesis ? 500u : 200u));
         CHECK((noSlot > 0) == (scheme == HybridScheme::Selective));
         CHECK(worstValue <= 1); // float rounding may differ by an ulp, so a value by one step
@@ -133,22 +140,26 @@ TEST_CASE("incremental brick updates on the GPU equal full ones; static frames r
         FrameData frame = prepareFrame(scene, geometry, frameAt(scene, kTimes.back(), BrickUpdate::Full), &a.set->objectBounds);
         // Slot-table offsets follow entry order and object brick counts, the same in both.
         int worst = 0;
-        uint32_t offset = 0, compared = 0;
+        uint32_t offset = 0, compared = 0, storedInOneOnly = 0;
         for (const gpu::GpuInstance& e : frame.entries) {
             if (e.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
             uint32_t count = a.set->objects[e.objectIndex].brickCount;
             for (uint32_t k = 0; k < count; ++k, ++compared) {
-                std::vector<int> ta = slotTexels(a.words, a.slots[offset + k]);
-                std::vector<int> tb = slotTexels(b.words, b.slots[offset + k]);
-                for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i) worst = std::max(worst, std::abs(ta[i] - tb[i]));
+                std::vector<int> ta = slotTexels(a.words, a.pool, a.slots[offset + k]);
+                std::vector<int> tb = slotTexels(b.words, b.pool, b.slots[offset + k]);
+                SlotDifference diff = compareSlotTexels(ta, tb);
+                worst = std::max(worst, diff.worst);
+                storedInOneOnly += diff.storedInOneOnly;
                 CHECK((a.active[a.slots[offset + k]] & gpu::BRICK_ACTIVE_BIT) ==
                       (b.active[b.slots[offset + k]] & gpu::BRICK_ACTIVE_BIT));
             }
             offset += count;
         }
-        INFO("worst difference " << worst << " 8-bit steps over " << compared << " bricks");
+        INFO("worst difference " << worst << " 8-bit steps over " << compared << " bricks, " << storedInOneOnly
+                                  << " texels stored by one only");
         CHECK(compared > 1000);
         CHECK(worst <= 1);
+        CHECK(storedInOneOnly <= 64); // a texel one step either side of zero can change a voxel's root test
         CompareTolerance tol;
         requireSimilar(incImage, fullImage, std::string("incremental-vs-full-") + toString(backend), tol);
     }
@@ -233,9 +244,13 @@ TEST_CASE("brick storage is accounted as brick data and recalculated SDF", "[gpu
         uint32_t firstWork = renderer.lastStats().bricksUpdated; // the largest work list
         renderer.renderFrame(frameAt(scene, 0.7f, BrickUpdate::Incremental));
         BrickSnapshot s = renderer.brickSnapshot();
-        // The slot words (3456 bytes a slot) are the recalculated SDF; everything else of the
+        // The slot headers and the brick pool are the recalculated SDF; everything else of the
         // bricks is brick data (the compute backend's brick BVH counts as an acceleration structure).
-        CHECK(bytes(MemoryCategory::SdfRecalculated) == s.words.size() * sizeof(uint32_t));
+        CHECK(bytes(MemoryCategory::SdfRecalculated) == (s.words.size() + s.pool.size()) * sizeof(uint32_t));
+        REQUIRE(s.pool.size() >= gpu::BRICK_POOL_FIRST_WORD);
+        CHECK(s.pool[0] <= s.pool[1]);
+        CHECK(s.pool[1] == s.pool.size());
+        CHECK(renderer.lastStats().brickPoolWords == s.pool[0]);
         CHECK(s.words.size() == s.active.size() * gpu::BRICK_SLOT_WORDS);
         uint64_t brickData = s.active.size() * 4 + s.slots.size() * 4 + s.set->objects.size() * sizeof(gpu::GpuBrickObject) +
                              s.set->bricks.size() * sizeof(gpu::GpuBrick) + sizeof(gpu::GpuBrickWork);
@@ -243,5 +258,47 @@ TEST_CASE("brick storage is accounted as brick data and recalculated SDF", "[gpu
         CHECK(bytes(MemoryCategory::BrickData) >= brickData);
         // Plus the work list, sized for the largest frame so far.
         CHECK(bytes(MemoryCategory::BrickData) <= brickData + firstWork * sizeof(gpu::GpuBrickWork));
+    }
+}
+
+TEST_CASE("the brick pool: a frame that overflows it is redone, a full pool is compacted, and images stay exact",
+          "[gpu][hybrid-b]") {
+    Scene scene = animatedScene();
+    for (BackendKind backend : testBackends()) {
+        Context ctx({backend, true});
+        Renderer plain(ctx, scene), squeezed(ctx, scene);
+        // One pool word per refreshed slot: the first frame's pool is far too small.
+        squeezed.setBrickPoolEstimate(1.0);
+        uint32_t redos = 0, compactions = 0;
+        for (size_t f = 0; f < kTimes.size(); ++f) {
+            FrameDesc desc = frameAt(scene, kTimes[f], BrickUpdate::Incremental, HybridScheme::Selective);
+            AovImage a = plain.render(desc);
+            AovImage b = squeezed.render(desc);
+            const FrameStats& s = squeezed.lastStats();
+            if (f == 0) CHECK(s.brickPoolRedos == 1); // sized from what the first try asked for, it fits
+            redos += s.brickPoolRedos + plain.lastStats().brickPoolRedos;
+            compactions += s.brickPoolCompacted + plain.lastStats().brickPoolCompacted;
+            // Other frames' pools are sized from the last one's figure.
+            if (f > 0) CHECK(s.brickPoolRedos == 0);
+            CHECK(plain.lastStats().brickPoolRedos == 0);
+            // Same values wherever the blocks lie: the same image, bit for bit.
+            REQUIRE(a.pixels.size() == b.pixels.size());
+            size_t differing = 0;
+            for (size_t i = 0; i < a.pixels.size(); ++i) {
+                const gpu::PixelAov &p = a.pixels[i], &q = b.pixels[i];
+                bool same = p.color == q.color && (p.depth == q.depth || (std::isinf(p.depth) && std::isinf(q.depth))) &&
+                            p.normal == q.normal && p.source == q.source;
+                differing += !same;
+            }
+            INFO(toString(backend) << " frame " << f << ": " << differing << " pixels differ");
+            CHECK(differing == 0);
+            BrickSnapshot snap = squeezed.brickSnapshot();
+            CHECK(snap.pool[0] <= snap.pool[1]);
+            CHECK(s.brickPoolWords == snap.pool[0]);
+        }
+        CHECK(ctx.validationMessageCount() == 0);
+        INFO(toString(backend) << ": " << redos << " redone frames, " << compactions << " compactions");
+        CHECK(redos == 1);
+        CHECK(compactions > 0); // the frames after the first refresh some slots and append
     }
 }

@@ -92,7 +92,7 @@ FrameRun runFrames(const Scene& scene, const SdfSceneData& fields, const BrickSe
             for (uint32_t b = 0; b < bo.brickCount; ++b) {
                 uint32_t slot = plan.slotTable[inst.brickSlotOffset + b];
                 BrickValues v;
-                v.texels = test::slotTexels(data.words, slot);
+                v.texels = test::slotTexels(data.words, data.pool, slot);
                 v.active = data.active[slot];
                 run.values[{frame.entryInstance[e], b}] = v;
             }
@@ -148,11 +148,10 @@ struct HandBrick {
             texels[i] = gpu::brickQuantize((glm::length(b.lo + voxel * glm::vec3(gpu::brickTexelLocal(i)) - c) - r) / voxel);
         return texels;
     }
-    // Writes texels and a box word to a slot.
+    // Writes texels to a slot as the update pass does, with the given box word.
     void writeSlot(uint32_t slot, const std::vector<int>& texels, uint32_t boxWord) {
         uint32_t* w = &data.words[size_t(slot) * gpu::BRICK_SLOT_WORDS];
-        for (uint32_t i = 0; i < gpu::BRICK_TEXEL_WORDS; ++i)
-            w[i] = gpu::brickPackTexels(texels[4 * i], texels[4 * i + 1], texels[4 * i + 2], texels[4 * i + 3]);
+        encodeBrickSlot(texels, w, data.pool);
         w[gpu::BRICK_BOX_WORD] = boxWord;
     }
 
@@ -327,9 +326,12 @@ TEST_CASE("selective brick storage shrinks with the blend regions, and stays exa
         REQUIRE((again.slotTable[k] == gpu::NO_BLEND_REGION) == none);
         if (none) continue;
         ++compared;
+        // The same texels and header; only where the blocks lie in the pool may differ.
+        const uint32_t* ha = &bricks.data.words[size_t(again.slotTable[k]) * gpu::BRICK_SLOT_WORDS];
+        const uint32_t* hb = &freshData.words[size_t(ref.slotTable[k]) * gpu::BRICK_SLOT_WORDS];
         for (uint32_t w = 0; w < gpu::BRICK_SLOT_WORDS; ++w)
-            REQUIRE(bricks.data.words[size_t(again.slotTable[k]) * gpu::BRICK_SLOT_WORDS + w] ==
-                    freshData.words[size_t(ref.slotTable[k]) * gpu::BRICK_SLOT_WORDS + w]);
+            if (w != gpu::BRICK_POOL_OFFSET_WORD) REQUIRE(ha[w] == hb[w]);
+        REQUIRE(decodeBrickSlot(ha, bricks.data.pool) == decodeBrickSlot(hb, freshData.pool));
     }
     CHECK(compared == ref.ownSlots);
 }
@@ -406,6 +408,87 @@ TEST_CASE("slot words hold 8-bit voxel distances: round to the nearest step, cla
     CHECK(gpu::brickWordTexel(gpu::brickPackTexels(-127, 127, 0, -1), 3) == -1);
 }
 
+TEST_CASE("a sparse slot stores exactly the blocks of the corners of voxels that can hold a root", "[bricks]") {
+    // Random spheres and planes through a brick; each slot encoded after another's blocks.
+    HandBrick fx(glm::vec3(0.0f), glm::mat4(1.0f), 1.0f, 3);
+    const float voxel = HandBrick::voxel;
+    CpuBrickData::Bind bind(fx.data);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    uint64_t storedTexels = 0, surfaceVoxels = 0, voxelsStoredWithoutRoot = 0;
+    uint32_t emptySlots = 0, fields = 0;
+    for (int field = 0; field < 300; ++field, ++fields) {
+        std::vector<int> texels;
+        if (field % 3 == 2) { // a plane
+            glm::vec3 n = glm::normalize(glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
+            float d = voxel * 9.0f * (u(rng) - 0.25f);
+            texels.resize(gpu::BRICK_TEXELS);
+            for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i)
+                texels[i] = gpu::brickQuantize((glm::dot(voxel * glm::vec3(gpu::brickTexelLocal(i)), n) - d) / voxel);
+        } else {
+            glm::vec3 c = fx.centre() + voxel * 12.0f * (glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
+            texels = fx.sphereTexels(c, voxel * (1.0f + 8.0f * u(rng)));
+        }
+        uint32_t slot = uint32_t(field % 2) + 1;
+        fx.writeSlot(slot, texels, brickSurfaceBox(texels));
+        const uint32_t* header = &fx.data.words[size_t(slot) * gpu::BRICK_SLOT_WORDS];
+        REQUIRE(header[gpu::BRICK_BOX_WORD] == brickSurfaceBox(texels));
+        std::vector<int> decoded = decodeBrickSlot(header, fx.data.pool);
+        // Stored texels keep their values; a block is stored iff it holds a corner of a voxel
+        // whose corners straddle zero.
+        std::vector<bool> needed(gpu::BRICK_BLOCKS, false);
+        gpu::BrickSlotView view = gpu::brickSlotView(slot);
+        for (uint32_t z = 0; z < gpu::BRICK_VOXELS; ++z)
+            for (uint32_t y = 0; y < gpu::BRICK_VOXELS; ++y)
+                for (uint32_t x = 0; x < gpu::BRICK_VOXELS; ++x) {
+                    int qmin = 1000, qmax = -1000;
+                    for (uint32_t k = 0; k < 8; ++k) {
+                        int q = texels[gpu::brickTexelIndex(0, x + (k & 1u), y + ((k >> 1) & 1u), z + (k >> 2))];
+                        qmin = std::min(qmin, q);
+                        qmax = std::max(qmax, q);
+                    }
+                    bool root = gpu::brickVoxelHoldsZero(qmin, qmax);
+                    glm::uvec3 cell(x, y, z);
+                    bool stored = gpu::brickVoxelStored(view, cell);
+                    surfaceVoxels += root;
+                    voxelsStoredWithoutRoot += stored && !root;
+                    REQUIRE((!root || stored)); // every voxel that can hold a root is stored
+                    if (root)
+                        for (uint32_t k = 0; k < 8; ++k)
+                            needed[gpu::brickBlockOf(cell + glm::uvec3(k & 1u, (k >> 1) & 1u, k >> 2))] = true;
+                    if (!stored) continue;
+                    // The trace's corner reads (by rows) equal the texels.
+                    glm::vec4 lo, hi;
+                    gpu::brickVoxelCorners(view, cell, lo, hi);
+                    for (uint32_t k = 0; k < 8; ++k) {
+                        float want = gpu::brickDequantize(texels[gpu::brickTexelIndex(0, x + (k & 1u), y + ((k >> 1) & 1u), z + (k >> 2))]);
+                        REQUIRE((k < 4 ? lo[k] : hi[k - 4]) == want);
+                        REQUIRE(gpu::brickCornerDistance(view, cell, k) == want);
+                    }
+                }
+        uint32_t blocks = 0;
+        for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i) {
+            bool want = needed[gpu::brickBlockOf(gpu::brickTexelLocal(i))];
+            REQUIRE((decoded[i] != kBrickTexelNotStored) == want);
+            if (want) REQUIRE(decoded[i] == texels[i]);
+            storedTexels += want;
+        }
+        for (bool n : needed) blocks += n;
+        REQUIRE(header[gpu::BRICK_BLOCK_COUNT_WORD] == blocks);
+        emptySlots += blocks == 0;
+    }
+    INFO(fields << " fields: " << storedTexels << " texels stored of " << uint64_t(fields) * gpu::BRICK_TEXELS << ", "
+                << surfaceVoxels << " voxels that can hold a root, " << voxelsStoredWithoutRoot
+                << " stored without one, " << emptySlots << " slots with nothing stored");
+    CHECK(surfaceVoxels > 10000);
+    CHECK(storedTexels < uint64_t(fields) * gpu::BRICK_TEXELS * 6 / 10); // the point: most texels are not stored
+    CHECK(emptySlots > 0);
+    CHECK(emptySlots < fields / 4);
+    // The pool grows by each slot's blocks and starts after its two head words.
+    CHECK(fx.data.pool[0] == fx.data.pool.size());
+    CHECK(fx.data.pool.size() > gpu::BRICK_POOL_FIRST_WORD);
+}
+
 TEST_CASE("the trace's brick gradient and corner reads follow the stored distances", "[bricks]") {
     // One brick of a sphere of radius 0.3 (object units), voxel 1/64, straddling its surface.
     const float voxel = 1.0f / 64.0f, radius = 0.3f;
@@ -428,10 +511,13 @@ TEST_CASE("the trace's brick gradient and corner reads follow the stored distanc
     data.set = &set;
     const uint32_t slot = 1; // not slot 0, so the slot offset is exercised
     data.words.assign(size_t(2) * gpu::BRICK_SLOT_WORDS, 0u);
-    for (uint32_t i = 0; i < gpu::BRICK_TEXEL_WORDS; ++i)
-        data.words[slot * gpu::BRICK_SLOT_WORDS + i] = gpu::brickPackTexels(texels[4 * i], texels[4 * i + 1], texels[4 * i + 2], texels[4 * i + 3]);
-    data.words[slot * gpu::BRICK_SLOT_WORDS + gpu::BRICK_BOX_WORD] = brickSurfaceBox(texels);
+    data.pool.assign(gpu::BRICK_POOL_FIRST_WORD + 6, 0u); // blocks of another slot before this one's
+    data.pool[0] = uint32_t(data.pool.size());
+    encodeBrickSlot(texels, &data.words[slot * gpu::BRICK_SLOT_WORDS], data.pool);
+    REQUIRE(data.words[slot * gpu::BRICK_SLOT_WORDS + gpu::BRICK_POOL_OFFSET_WORD] == gpu::BRICK_POOL_FIRST_WORD + 6);
     CpuBrickData::Bind bind(data);
+    gpu::BrickSlotView view = gpu::brickSlotView(slot);
+    uint32_t unstored = 0, points = 0;
     float worstDeg = 0.0f, worstDistance = 0.0f;
     std::mt19937 rng(3);
     std::uniform_real_distribution<float> u(0.0f, 1.0f);
@@ -442,14 +528,22 @@ TEST_CASE("the trace's brick gradient and corner reads follow the stored distanc
         if (glm::any(glm::lessThan(p, b.lo)) || glm::any(glm::greaterThan(p, b.hi))) continue;
         glm::vec3 n = gpu::brickGradient(inst, bo, b, slot, p);
         worstDeg = std::max(worstDeg, glm::degrees(std::acos(std::clamp(glm::dot(n, dir), -1.0f, 1.0f))));
+        ++points;
         glm::uvec3 cell = glm::uvec3(glm::clamp(glm::ivec3(glm::floor((p - b.lo) / voxel)), glm::ivec3(0), glm::ivec3(8)));
+        if (!gpu::brickVoxelStored(view, cell)) { // the point's voxel holds no root: its corners are not stored
+            ++unstored;
+            continue;
+        }
         for (uint32_t k = 0; k < 8; ++k) {
             glm::vec3 corner = b.lo + voxel * (glm::vec3(cell) + glm::vec3(k & 1u, (k >> 1) & 1u, k >> 2));
-            worstDistance = std::max(worstDistance, std::abs(gpu::brickCornerDistance(slot, cell, k) -
+            worstDistance = std::max(worstDistance, std::abs(gpu::brickCornerDistance(view, cell, k) -
                                                              (glm::length(corner) - radius) / voxel));
         }
     }
-    INFO("worst normal error " << worstDeg << " deg, worst corner distance error " << worstDistance << " voxels");
+    INFO("worst normal error " << worstDeg << " deg, worst corner distance error " << worstDistance << " voxels; "
+                                << unstored << " of " << points << " points in a voxel not stored");
+    CHECK(points > 1000);
+    CHECK(unstored * 100 <= points); // a point of the surface lies in a voxel holding a root
     // The trilinear interpolant's gradient bends within a voxel by about voxel / radius (here
     // 1/19 rad) on a curved surface, and 8-bit corners add up to a step (1/32 voxel) per
     // difference: 2.1 degrees unquantized, 3.2 stored. A wrong corner order is off by tens.
