@@ -78,6 +78,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     BrickPlan plan;
     plan.compacted = compacted;
     bool stale = false; // some slot in the table keeps its values from an earlier frame
+    std::vector<uint8_t> baseRefreshed(set_->bricks.size(), 0); // base slots computed this frame
     std::vector<bool> moved(scene.instances.size(), false);
     for (size_t e = 0; e < frame.entries.size(); ++e) {
         if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
@@ -197,7 +198,8 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
                     base = allocate();
                     w.slot = base;
                     plan.work.push_back(w);
-                } else {
+                    baseRefreshed[bo.firstBrick + b] = 1;
+                } else if (!baseRefreshed[bo.firstBrick + b]) {
                     stale = true;
                 }
                 plan.slotTable.push_back(base);

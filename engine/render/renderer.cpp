@@ -270,16 +270,22 @@ struct Renderer::Impl {
         uint64_t need = uint64_t(brickPoolStart) + poolEstimate(plan);
         bool grow = need > brickPoolCapacity;
         bool shrink = plan.allRefreshed && brickPoolCapacity > 2 * need + 65536;
-        if (grow && !plan.allRefreshed)
-            throw Error("Hybrid-B: the brick pool must be compacted before it grows (poolHolds)");
         if (grow || shrink || !brickPool || brickPoolCapacity == 0) {
             if (need > brickPoolLimit)
                 throw ResourceError("", "instances",
                                     "Hybrid-B needs a brick pool of " + formatBytes(need * sizeof(uint32_t)) + ", more than " +
                                         brickSlotLimitName + " holds");
-            brickPool.reset();
-            brickPool = Buffer(ctx, VkDeviceSize(need) * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
-                               MemoryCategory::SdfRecalculated);
+            // Slots that keep their values keep their blocks: copy the words in use (the caller
+            // compacts a full pool instead, so this happens only when compacting is no better).
+            bool keep = !plan.allRefreshed && brickPoolStart > gpu::BRICK_POOL_FIRST_WORD && brickPoolCapacity > 0;
+            Buffer pool(ctx, VkDeviceSize(need) * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
+                        MemoryCategory::SdfRecalculated);
+            if (keep)
+                ctx.submitAndWait([&](VkCommandBuffer cmd) {
+                    VkBufferCopy c{0, 0, VkDeviceSize(brickPoolStart) * sizeof(uint32_t)};
+                    vkCmdCopyBuffer(cmd, brickPool.handle(), pool.handle(), 1, &c);
+                });
+            brickPool = std::move(pool);
             brickPoolCapacity = uint32_t(need); // uploadFrame binds it
         }
         uint32_t head[2] = {brickPoolStart, brickPoolCapacity};

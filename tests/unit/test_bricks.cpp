@@ -38,6 +38,7 @@ uint fetchBlendBrick(uint i) { return gBlendBricks->at(i); }
 #include <filesystem>
 #include <map>
 #include <random>
+#include <set>
 
 using namespace meldrt;
 
@@ -297,6 +298,48 @@ TEST_CASE("the active word says whether a brick's texels change sign", "[bricks]
 // The selective scheme slots only blend-region bricks; when the regions shrink, the storage
 // follows (a compaction renumbers the slots from 0 and refreshes every slot in use), and the
 // values read afterwards equal a fresh scheduler's.
+TEST_CASE("a plan says whether it refreshes every slot it names, and refreshAll makes it so", "[bricks]") {
+    // Four instances of one object: the thesis's incremental scheme shares base slots among them.
+    Scene scene = makeGridScene(smallGrid());
+    SdfSceneData fields = coarseFields(scene);
+    BrickSetData set = buildBrickSet(scene, fields.objects, fields.gridValues);
+    GeometryBuffers geometry = buildGeometryBuffers(scene.meshes);
+    for (HybridScheme scheme : {HybridScheme::Thesis, HybridScheme::Selective})
+        for (BrickUpdate mode : {BrickUpdate::Incremental, BrickUpdate::Full}) {
+            INFO(toString(scheme) << " " << toString(mode));
+            FrameDesc desc{scene.render.width, scene.render.height, 0.5f, PipelineKind::HybridB};
+            desc.brickUpdate = mode;
+            desc.scheme = scheme;
+            std::unique_ptr<BlendRegionFinder> finder;
+            if (usesBlendRegions(desc)) finder = std::make_unique<BlendRegionFinder>(fields.objects, fields.gridValues);
+            FrameData frame = prepareFrame(scene, geometry, desc, &set.objectBounds, finder.get());
+            BrickScheduler scheduler(set);
+            auto plan = [&](bool all) { return scheduler.plan(scene, frame, mode, UINT64_MAX, "the slot limit", finder.get(), all); };
+            auto everyNamedRefreshed = [](const BrickPlan& p) {
+                std::set<uint32_t> named, refreshed;
+                for (uint32_t s : p.slotTable)
+                    if (s != gpu::NO_BLEND_REGION) named.insert(s);
+                for (const gpu::GpuBrickWork& w : p.work) refreshed.insert(w.slot);
+                return std::includes(refreshed.begin(), refreshed.end(), named.begin(), named.end());
+            };
+            BrickPlan first = plan(false);
+            REQUIRE(!first.work.empty());
+            CHECK(first.allRefreshed);
+            CHECK(everyNamedRefreshed(first));
+            BrickPlan again = plan(false); // the same frame: nothing moved
+            CHECK(again.allRefreshed == (mode == BrickUpdate::Full));
+            CHECK(again.allRefreshed == everyNamedRefreshed(again));
+            if (mode == BrickUpdate::Incremental) CHECK(again.work.empty());
+            BrickPlan all = plan(true);
+            CHECK(all.allRefreshed);
+            CHECK(everyNamedRefreshed(all));
+            // The same bricks have slots (released base slots may come back renumbered).
+            REQUIRE(all.slotTable.size() == first.slotTable.size());
+            for (size_t k = 0; k < all.slotTable.size(); ++k)
+                CHECK((all.slotTable[k] == gpu::NO_BLEND_REGION) == (first.slotTable[k] == gpu::NO_BLEND_REGION));
+        }
+}
+
 TEST_CASE("selective brick storage shrinks with the blend regions, and stays exact", "[bricks][regions]") {
     Scene together = loadTestScene("scenes/default.json");
     Scene apart = together;
