@@ -92,6 +92,11 @@ struct Renderer::Impl {
     uint32_t brickPoolUsed = 0;         // words in use after the last frame
     uint32_t brickPoolStart = 0;        // words in use before this frame's update
     double brickPoolWordsPerWork = 64.0; // pool words a refreshed slot took, last frame (a guess before)
+    // Frames append (some slots keep their values) and the last compaction was forced by a full
+    // pool: pools are then sized with room for appends, half the words in use, so compactions
+    // cost at most twice the refreshes between them. Frames that rewrite every slot anyway (an
+    // animated grid) clear it, and their pools stay tight.
+    bool brickPoolAppends = false;
     uint64_t brickPoolLimit = UINT64_MAX; // most words the budget and the largest buffer hold
     uint64_t brickSlotLimit = UINT64_MAX; // most slots the budget holds (set with the brick set)
     std::string brickSlotLimitName;       // what sets that limit, for the message
@@ -240,14 +245,17 @@ struct Renderer::Impl {
             brickSlotCapacity = capacity;
         }
         refillStorageBuffer(ctx, brickSlots, plan.slotTable, MemoryCategory::BrickData);
+        preparePool(plan); // before the padding below
         // One workgroup per work item on a 2D grid (the x count is limited); the grid's tail
-        // repeats the last item, which rewrites the same values.
+        // is padded with items of no contributors, which the update pass skips (a repeated item
+        // would allocate its blocks in the pool again).
         uint32_t n = uint32_t(plan.work.size());
         brickWorkGroups[0] = std::min<uint32_t>(n, 65535u);
         brickWorkGroups[1] = n == 0 ? 0 : (n + 65534u) / 65535u;
-        if (n > 0) plan.work.resize(size_t(brickWorkGroups[0]) * brickWorkGroups[1], plan.work.back());
+        gpu::GpuBrickWork skip{};
+        skip.count = 0;
+        if (n > 0) plan.work.resize(size_t(brickWorkGroups[0]) * brickWorkGroups[1], skip);
         refillStorageBuffer(ctx, brickWork, plan.work, MemoryCategory::BrickData);
-        preparePool(plan);
     }
 
     // Pool words this frame's refreshes are expected to take: the last frame's average per slot,
@@ -268,6 +276,7 @@ struct Renderer::Impl {
     void preparePool(const BrickPlan& plan) {
         brickPoolStart = plan.allRefreshed ? gpu::BRICK_POOL_FIRST_WORD : std::max(brickPoolUsed, gpu::BRICK_POOL_FIRST_WORD);
         uint64_t need = uint64_t(brickPoolStart) + poolEstimate(plan);
+        if (plan.allRefreshed && brickPoolAppends) need += poolEstimate(plan) / 2;
         bool grow = need > brickPoolCapacity;
         bool shrink = plan.allRefreshed && brickPoolCapacity > 2 * need + 65536;
         if (grow || shrink || !brickPool || brickPoolCapacity == 0) {
@@ -718,11 +727,13 @@ void Renderer::renderFrameImpl(const FrameDesc& desc) {
                                               m.regionFinder.get(), all);
             };
             BrickPlan plan = planFrame(refreshAll);
+            if (!refreshAll && plan.allRefreshed) m.brickPoolAppends = false;
             // Blocks left behind by earlier refreshes fill the pool: compact it (every slot
             // rewritten from the start) rather than grow it.
             if (!m.poolHolds(plan)) {
                 plan = planFrame(true);
                 m.stats.brickPoolCompacted = true;
+                m.brickPoolAppends = true;
             }
             frame.regionStats = plan.regionStats;
             work = uint32_t(plan.work.size());

@@ -27,6 +27,7 @@ shared uint s_fits;
 void main() {
     // Work items run on a 2D grid of rows of 65535 (the renderer pads the last row).
     GpuBrickWork work = brickWork[gl_WorkGroupID.y * 65535u + gl_WorkGroupID.x];
+    if (work.count == 0u) return; // the padding of the grid's last row (the whole group returns)
     uint tid = gl_LocalInvocationIndex;
     if (tid == 0u) {
         s_anyNegative = 0u;
