@@ -226,8 +226,8 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
         st.pool = std::move(pool);
         if (slotCount_ > slotLimit)
             throw ResourceError("", "instances",
-                                "Hybrid-B needs more than " + std::to_string(slotLimit) + " brick slots (" +
-                                    formatBytes(uint64_t(slotLimit) * (gpu::BRICK_SLOT_WORDS + gpu::BRICK_MAX_POOL_WORDS) * sizeof(uint32_t)) + " of slot storage at most) by instance " +
+                                "Hybrid-B needs more than " + std::to_string(slotLimit) + " brick slots (up to " +
+                                    formatBytes(uint64_t(slotLimit) * (gpu::BRICK_SLOT_WORDS + gpu::BRICK_MAX_POOL_WORDS) * sizeof(uint32_t)) + " of slot storage) by instance " +
                                     std::to_string(i) + " of " + std::to_string(scene.instances.size()) +
                                     ", more than " + limitName + " holds");
     }
