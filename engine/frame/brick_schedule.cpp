@@ -22,6 +22,17 @@ bool boxesOverlap(const Aabb& a, const gpu::GpuBox& b) {
            b.lo.z <= a.hi.z;
 }
 
+// brickVoxelHoldsZero on the corners of voxel (x, y, z) of a slot's quantized texels.
+bool voxelHoldsZero(const std::vector<int>& texels, uint32_t x, uint32_t y, uint32_t z) {
+    int qmin = texels[gpu::brickTexelIndex(0, x, y, z)], qmax = qmin;
+    for (uint32_t k = 1; k < 8; ++k) {
+        int q = texels[gpu::brickTexelIndex(0, x + (k & 1u), y + ((k >> 1) & 1u), z + (k >> 2))];
+        qmin = std::min(qmin, q);
+        qmax = std::max(qmax, q);
+    }
+    return gpu::brickVoxelHoldsZero(qmin, qmax);
+}
+
 } // namespace
 
 uint32_t BrickScheduler::allocate() {
@@ -251,13 +262,7 @@ uint32_t brickSurfaceBox(const std::vector<int>& texels) {
     for (uint32_t z = 0; z < gpu::BRICK_VOXELS; ++z)
         for (uint32_t y = 0; y < gpu::BRICK_VOXELS; ++y)
             for (uint32_t x = 0; x < gpu::BRICK_VOXELS; ++x) {
-                int qmin = texels[gpu::brickTexelIndex(0, x, y, z)], qmax = qmin;
-                for (uint32_t k = 1; k < 8; ++k) {
-                    int q = texels[gpu::brickTexelIndex(0, x + (k & 1u), y + ((k >> 1) & 1u), z + (k >> 2))];
-                    qmin = std::min(qmin, q);
-                    qmax = std::max(qmax, q);
-                }
-                if (!gpu::brickVoxelHoldsZero(qmin, qmax)) continue;
+                if (!voxelHoldsZero(texels, x, y, z)) continue;
                 lo = glm::min(lo, glm::uvec3(x, y, z));
                 hi = glm::max(hi, glm::uvec3(x, y, z));
             }
@@ -269,13 +274,7 @@ void encodeBrickSlot(const std::vector<int>& texels, uint32_t* header, std::vect
     for (uint32_t z = 0; z < gpu::BRICK_VOXELS; ++z)
         for (uint32_t y = 0; y < gpu::BRICK_VOXELS; ++y)
             for (uint32_t x = 0; x < gpu::BRICK_VOXELS; ++x) {
-                int qmin = texels[gpu::brickTexelIndex(0, x, y, z)], qmax = qmin;
-                for (uint32_t k = 1; k < 8; ++k) {
-                    int q = texels[gpu::brickTexelIndex(0, x + (k & 1u), y + ((k >> 1) & 1u), z + (k >> 2))];
-                    qmin = std::min(qmin, q);
-                    qmax = std::max(qmax, q);
-                }
-                if (!gpu::brickVoxelHoldsZero(qmin, qmax)) continue;
+                if (!voxelHoldsZero(texels, x, y, z)) continue;
                 for (uint32_t k = 0; k < 8; ++k) {
                     uint32_t b = gpu::brickBlockOf(glm::uvec3(x + (k & 1u), y + ((k >> 1) & 1u), z + (k >> 2)));
                     mask[b >> 5] |= 1u << (b & 31u);
