@@ -119,17 +119,18 @@ for status in "pass view: source" "pipeline( hybrid-b: not implemented yet|: hyb
 done
 
 # --- a pipeline over the device budget falls back to triangles instead of ending the demo ---
-# 36 monkeys 0.8 apart, all blending: at 10 MiB the triangle pipeline fits, Hybrid-B's bricks do
-# not (it ran at 16 MiB). The default scene's Hybrid-B now fits within 0.5 MiB of its triangles.
+# 64 monkeys 0.8 apart, all blending: at 8 MiB the triangle pipeline fits (it needs 7), Hybrid-B
+# with its bricks does not (it needs 10). The default scene's Hybrid-B fits within 0.6 MiB of its
+# triangles.
 python3 - "$src/scenes/default.json" "$src/scenes/assets/suzanne.glb" "$tmp/crowd.json" <<'PY'
 import json, sys
 scene = json.load(open(sys.argv[1]))
 scene["models"]["suzanne"] = sys.argv[2]
-scene["instances"] = [{"object": "monkey", "position": [0.8 * (i % 6) - 2.0, -0.09, 0.8 * (i // 6) - 2.0]} for i in range(36)]
+scene["instances"] = [{"object": "monkey", "position": [0.8 * (i % 8) - 2.8, -0.09, 0.8 * (i // 8) - 2.8]} for i in range(64)]
 scene["instances"].append({"object": "floor", "position": [0, -0.4, 0], "scale": 8})
 json.dump(scene, open(sys.argv[3], "w"))
 PY
-expect 0 "over budget; back to triangle" env MELDRT_DEVICE_MEMORY_LIMIT_MB=10 "$meldrt" demo "$tmp/crowd.json" --pipeline hybrid-b \
+expect 0 "over budget; back to triangle" env MELDRT_DEVICE_MEMORY_LIMIT_MB=8 "$meldrt" demo "$tmp/crowd.json" --pipeline hybrid-b \
   --frames 5 --size $size --screenshot "$tmp/budget.png"
 grep -qE "brick slots|more than the device-memory budget" <<<"$last_output" || fail "budget fallback: no budget message"
 [ -s "$tmp/budget.png" ] || fail "budget fallback: no screenshot"

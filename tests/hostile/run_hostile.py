@@ -147,19 +147,21 @@ def cases():
     default = os.path.join(SRC, "scenes/default.json")
     c.append(Case("device budget of 1 MiB", render(default, *SIZE), {2}, "default.json: .*device-memory budget", 400,
                   env={"MELDRT_DEVICE_MEMORY_LIMIT_MB": "1"}, absent=[out]))
-    c.append(Case("device budget hit by Hybrid-B slots, thesis scheme", render(os.path.join(SRC, "scenes/default.json"), "--pipeline",
-                                                                 "hybrid-b", "--scheme", "thesis", *SIZE), {2},
-                  "(brick slots|resources: allocating) .*device-memory budget", 800,
-                  env={"MELDRT_DEVICE_MEMORY_LIMIT_MB": "6"}, absent=[out]))
-    # The selective scheme slots only blend-region bricks (1004 bytes a slot): the default scene's
-    # fit whatever budget its triangles fit, so 36 blending monkeys: 12 MiB holds them, 8 MiB does not.
+    # Hybrid-B's slots keep only the texel blocks around the surface (about 300 bytes a surface
+    # brick): the default scene's bricks fit within 0.6 MiB of its triangles in either scheme.
+    # 64 blending monkeys 0.8 apart: at 6 MiB their triangles (and Hybrid-A) fit, and the brick
+    # slots of either scheme do not (the selective scheme's stop at instance 53 of 64).
     crowd = json.load(open(default))
     crowd["models"]["suzanne"] = os.path.join(SRC, "scenes/assets/suzanne.glb")
-    crowd["instances"] = [{"object": "monkey", "position": [0.8 * (i % 6) - 2.0, -0.09, 0.8 * (i // 6) - 2.0]} for i in range(36)]
-    c.append(Case("device budget hit by Hybrid-B slots, selective scheme", render(write("crowd.json", json.dumps(crowd)),
-                                                                 "--pipeline", "hybrid-b", *SIZE), {2},
-                  "(brick slots|resources: allocating) .*device-memory budget", 800,
-                  env={"MELDRT_DEVICE_MEMORY_LIMIT_MB": "8"}, absent=[out]))
+    crowd["instances"] = [{"object": "monkey", "position": [0.8 * (i % 8) - 2.8, -0.09, 0.8 * (i // 8) - 2.8]} for i in range(64)]
+    crowd_file = write("crowd.json", json.dumps(crowd))
+    for scheme in ("thesis", "selective"):
+        c.append(Case(f"device budget hit by Hybrid-B slots, {scheme} scheme",
+                      render(crowd_file, "--pipeline", "hybrid-b", "--scheme", scheme, *SIZE), {2},
+                      "(brick slots|resources: allocating) .*device-memory budget", 800,
+                      env={"MELDRT_DEVICE_MEMORY_LIMIT_MB": "6"}, absent=[out]))
+    c.append(Case("the same crowd's triangles fit that budget, hybrid-a", render(crowd_file, "--pipeline", "hybrid-a", *SIZE),
+                  {0}, "wrote", 800, env={"MELDRT_DEVICE_MEMORY_LIMIT_MB": "6"}))
     c.append(Case("host limit of 1 MiB", render(default, "--pipeline", "hybrid-a", *SIZE), {2}, "SDF grids.*host-memory limit", 400,
                   env={"MELDRT_HOST_MEMORY_LIMIT_MB": "1"}))
     c.append(Case("bad host-limit variable", render(scene("hostbad", [{"object": "b"}]), *SIZE), {2},
