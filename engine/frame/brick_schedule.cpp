@@ -316,10 +316,8 @@ std::vector<int> decodeBrickSlot(const uint32_t* header, const std::vector<uint3
         glm::uvec3 t = gpu::brickTexelLocal(i);
         uint32_t b = gpu::brickBlockOf(t);
         if (!((v.mask[b >> 5] >> (b & 31u)) & 1u)) continue;
-        uint32_t w = b >> 5;
-        uint32_t rank = ((v.prefix >> (8u * w)) & 0xffu) + uint32_t(glm::bitCount(v.mask[w] & ((1u << (b & 31u)) - 1u)));
         uint32_t k = gpu::brickBlockByte(t);
-        size_t at = size_t(v.offset) + size_t(rank) * gpu::BRICK_BLOCK_WORDS + (k >> 2);
+        size_t at = size_t(gpu::brickBlockWord(v, b)) + (k >> 2);
         if (at >= pool.size()) throw Error("decodeBrickSlot: block past the end of the brick pool");
         texels[i] = gpu::brickWordTexel(pool[at], k & 3u);
     }

@@ -275,11 +275,13 @@ struct Renderer::Impl {
     // replaced without a copy and follows the regions down as well as up.
     void preparePool(const BrickPlan& plan) {
         brickPoolStart = plan.allRefreshed ? gpu::BRICK_POOL_FIRST_WORD : std::max(brickPoolUsed, gpu::BRICK_POOL_FIRST_WORD);
-        uint64_t need = uint64_t(brickPoolStart) + poolEstimate(plan);
-        if (plan.allRefreshed && brickPoolAppends) need += poolEstimate(plan) / 2;
+        uint64_t estimate = poolEstimate(plan);
+        uint64_t need = uint64_t(brickPoolStart) + estimate;
+        if (plan.allRefreshed && brickPoolAppends) need += estimate / 2;
         bool grow = need > brickPoolCapacity;
         bool shrink = plan.allRefreshed && brickPoolCapacity > 2 * need + 65536;
-        if (grow || shrink || !brickPool || brickPoolCapacity == 0) {
+        bool replace = grow || shrink || !brickPool || brickPoolCapacity == 0;
+        if (replace) {
             if (need > brickPoolLimit)
                 throw ResourceError("", "instances",
                                     "Hybrid-B needs a brick pool of " + formatBytes(need * sizeof(uint32_t)) + ", more than " +
@@ -297,16 +299,23 @@ struct Renderer::Impl {
             brickPool = std::move(pool);
             brickPoolCapacity = uint32_t(need); // uploadFrame binds it
         }
-        uint32_t head[2] = {brickPoolStart, brickPoolCapacity};
-        brickPool.upload(head, sizeof(head));
+        // An appending frame's pool already holds its words in use and size (readPool).
+        if (replace || plan.allRefreshed) {
+            uint32_t head[2] = {brickPoolStart, brickPoolCapacity};
+            brickPool.upload(head, sizeof(head));
+        }
     }
 
     // After the frame: the pool's words in use; false when the update ran out of pool (the slots
     // that did not fit were written as holding no root, so the frame must be redone).
     bool readPool(uint32_t work) {
+        if (work == 0) { // nothing allocated: the words in use are the start
+            brickPoolUsed = brickPoolStart;
+            return true;
+        }
         uint32_t head[2] = {0, 0};
         brickPool.download(head, sizeof(head));
-        if (work > 0 && head[0] >= brickPoolStart)
+        if (head[0] >= brickPoolStart)
             brickPoolWordsPerWork = std::max(1.0, double(head[0] - brickPoolStart) / double(work));
         bool fits = head[0] <= brickPoolCapacity;
         brickPoolUsed = fits ? head[0] : brickPoolStart;

@@ -163,6 +163,18 @@ struct HandBrick {
     CpuBrickData data;
 };
 
+// A hand-written brick at the origin (unit transform), bound for the shared code, with uniform
+// random numbers in [0, 1) for the fields drawn through it.
+struct RandomHandBrick {
+    RandomHandBrick(uint32_t slots, unsigned seed)
+        : fx(glm::vec3(0.0f), glm::mat4(1.0f), 1.0f, slots), bind(fx.data), rng(seed) {}
+    float next() { return u(rng); }
+    HandBrick fx;
+    CpuBrickData::Bind bind;
+    std::mt19937 rng;
+    std::uniform_real_distribution<float> u{0.0f, 1.0f};
+};
+
 } // namespace
 
 TEST_CASE("brick set covers every voxel with a zero crossing and the padded band", "[bricks]") {
@@ -453,24 +465,22 @@ TEST_CASE("slot words hold 8-bit voxel distances: round to the nearest step, cla
 
 TEST_CASE("a sparse slot stores exactly the blocks of the corners of voxels that can hold a root", "[bricks]") {
     // Random spheres and planes through a brick; each slot encoded after another's blocks.
-    HandBrick fx(glm::vec3(0.0f), glm::mat4(1.0f), 1.0f, 3);
+    RandomHandBrick rb(3, 5);
+    HandBrick& fx = rb.fx;
     const float voxel = HandBrick::voxel;
-    CpuBrickData::Bind bind(fx.data);
-    std::mt19937 rng(5);
-    std::uniform_real_distribution<float> u(0.0f, 1.0f);
     uint64_t storedTexels = 0, surfaceVoxels = 0, voxelsStoredWithoutRoot = 0;
     uint32_t emptySlots = 0, fields = 0;
     for (int field = 0; field < 300; ++field, ++fields) {
         std::vector<int> texels;
         if (field % 3 == 2) { // a plane
-            glm::vec3 n = glm::normalize(glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
-            float d = voxel * 9.0f * (u(rng) - 0.25f);
+            glm::vec3 n = glm::normalize(glm::vec3(rb.next(), rb.next(), rb.next()) - 0.5f);
+            float d = voxel * 9.0f * (rb.next() - 0.25f);
             texels.resize(gpu::BRICK_TEXELS);
             for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i)
                 texels[i] = gpu::brickQuantize((glm::dot(voxel * glm::vec3(gpu::brickTexelLocal(i)), n) - d) / voxel);
         } else {
-            glm::vec3 c = fx.centre() + voxel * 12.0f * (glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
-            texels = fx.sphereTexels(c, voxel * (1.0f + 8.0f * u(rng)));
+            glm::vec3 c = fx.centre() + voxel * 12.0f * (glm::vec3(rb.next(), rb.next(), rb.next()) - 0.5f);
+            texels = fx.sphereTexels(c, voxel * (1.0f + 8.0f * rb.next()));
         }
         uint32_t slot = uint32_t(field % 2) + 1;
         fx.writeSlot(slot, texels, brickSurfaceBox(texels));
@@ -597,15 +607,13 @@ TEST_CASE("the trace's brick gradient and corner reads follow the stored distanc
 TEST_CASE("the surface box skips only voxels without a root: the trace finds the same hits", "[bricks]") {
     // Bricks of random spheres through a 9^3-voxel brick at the origin; each ray is traced with the
     // slot's surface box and again with a box of the whole brick.
-    HandBrick fx(glm::vec3(0.0f), glm::mat4(1.0f), 1.0f, 2);
+    RandomHandBrick rb(2, 11);
+    HandBrick& fx = rb.fx;
     const float voxel = HandBrick::voxel;
-    CpuBrickData::Bind bind(fx.data);
-    std::mt19937 rng(11);
-    std::uniform_real_distribution<float> u(0.0f, 1.0f);
     uint32_t hits = 0, rays = 0, clipped = 0, empty = 0, mismatches = 0;
     for (int field = 0; field < 200; ++field) {
-        glm::vec3 c = fx.centre() + voxel * 12.0f * (glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
-        float r = voxel * (3.0f + 8.0f * u(rng));
+        glm::vec3 c = fx.centre() + voxel * 12.0f * (glm::vec3(rb.next(), rb.next(), rb.next()) - 0.5f);
+        float r = voxel * (3.0f + 8.0f * rb.next());
         std::vector<int> texels = fx.sphereTexels(c, r);
         uint32_t box = brickSurfaceBox(texels);
         fx.writeSlot(0, texels, box);                                                   // slot 0: its box
@@ -613,8 +621,8 @@ TEST_CASE("the surface box skips only voxels without a root: the trace finds the
         empty += box == gpu::BRICK_BOX_EMPTY;
         clipped += box != gpu::BRICK_BOX_EMPTY && box != gpu::brickPackBox(glm::uvec3(0), glm::uvec3(8));
         for (int k = 0; k < 100; ++k) {
-            glm::vec3 target = fx.b.lo + (fx.b.hi - fx.b.lo) * glm::vec3(u(rng), u(rng), u(rng));
-            glm::vec3 dir = glm::normalize(glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
+            glm::vec3 target = fx.b.lo + (fx.b.hi - fx.b.lo) * glm::vec3(rb.next(), rb.next(), rb.next());
+            glm::vec3 dir = glm::normalize(glm::vec3(rb.next(), rb.next(), rb.next()) - 0.5f);
             gpu::Ray ray;
             ray.origin = target - dir * (voxel * 20.0f);
             ray.direction = dir;
