@@ -1,5 +1,6 @@
 #include "frame/brick_schedule.h"
 
+#include "accel/bvh.h"
 #include "core/error.h"
 #include "core/parallel.h"
 #include "frame/blend_regions.h"
@@ -342,6 +343,38 @@ void runBrickWorkCpu(const gpu::FrameConstants& fc, const BrickPlan& plan, CpuBr
         data.active[w.slot] = ((anyNegative && anyNonNegative) ? gpu::BRICK_ACTIVE_BIT : 0u) |
                               (w.count << gpu::BRICK_CONTRIBUTOR_SHIFT);
     }
+}
+
+EntryBrickTrees buildEntryBrickTrees(const BrickSetData& set, const std::vector<gpu::GpuInstance>& entries,
+                                     const std::vector<uint32_t>& slotTable) {
+    EntryBrickTrees out;
+    out.nodes = set.nodes;
+    out.indices = set.indices;
+    out.entryNode.assign(entries.size(), gpu::NO_BLEND_REGION);
+    out.entryIndex.assign(entries.size(), 0u);
+    std::vector<uint32_t> slotted;
+    std::vector<Aabb> boxes;
+    for (size_t e = 0; e < entries.size(); ++e) {
+        const gpu::GpuInstance& entry = entries[e];
+        if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
+        const gpu::GpuBrickObject& bo = set.objects.at(entry.objectIndex);
+        slotted.clear();
+        boxes.clear();
+        for (uint32_t b = 0; b < bo.brickCount; ++b) {
+            if (slotTable.at(size_t(entry.brickSlotOffset) + b) == gpu::NO_BLEND_REGION) continue;
+            const gpu::GpuBrick& brick = set.bricks.at(size_t(bo.firstBrick) + b);
+            slotted.push_back(b);
+            boxes.push_back(Aabb{brick.lo, brick.hi});
+        }
+        if (slotted.empty()) continue;
+        InstanceBvh bvh = buildInstanceBvh(boxes);
+        // Slotted bricks are bounded by the slot limit, far below 2^32 nodes.
+        out.entryNode[e] = uint32_t(out.nodes.size());
+        out.entryIndex[e] = uint32_t(out.indices.size());
+        out.nodes.insert(out.nodes.end(), bvh.nodes.begin(), bvh.nodes.end());
+        for (uint32_t k : bvh.indices) out.indices.push_back(slotted[k]);
+    }
+    return out;
 }
 
 } // namespace meldrt

@@ -120,4 +120,19 @@ std::vector<int> decodeBrickSlot(const uint32_t* header, const std::vector<uint3
 // instances and SDF data bound (CpuSdfScene::Bind or equivalent) besides `data`'s brick set.
 void runBrickWorkCpu(const gpu::FrameConstants& fc, const BrickPlan& plan, CpuBrickData& data);
 
+// Compute backend, selective scheme: per procedural entry, a BVH over its slotted bricks alone
+// (object space, the bricks' boxes), so a ray walks none of the candidate bricks without a slot
+// (on the bench grid three in four). The trees follow the brick set's object trees in one node
+// and one leaf buffer; entryNode[e] and entryIndex[e] are entry e's root and first leaf there
+// (absolute), entryNode[e] = NO_BLEND_REGION when it has no slotted brick. Leaves hold brick
+// indices local to the object, as the object trees' do. The trace reads both offsets from the
+// entry's record (FRAME_FLAG_ENTRY_BRICK_TREES, brick_trace.h).
+struct EntryBrickTrees {
+    std::vector<gpu::BvhNode> nodes;
+    std::vector<uint32_t> indices;
+    std::vector<uint32_t> entryNode, entryIndex;
+};
+EntryBrickTrees buildEntryBrickTrees(const BrickSetData& set, const std::vector<gpu::GpuInstance>& entries,
+                                     const std::vector<uint32_t>& slotTable);
+
 } // namespace meldrt

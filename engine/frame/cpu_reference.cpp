@@ -80,6 +80,20 @@ bool intersectProceduralEntry(uint entry, uint region, const Ray& worldRay, floa
 
 namespace meldrt {
 
+BrickEntryHit referenceBrickEntryHit(const gpu::FrameConstants& fc, uint32_t entry, const glm::vec3& origin,
+                                     const glm::vec3& direction, bool shadow) {
+    gpu::Ray ray;
+    ray.origin = origin;
+    ray.direction = direction;
+    BrickEntryHit out;
+    gpu::HybridHit h;
+    out.found = gpu::intersectBrickEntry(fc, entry, ray, 0.0f, gpu::RAY_TMAX, shadow, out.t, h);
+    out.tSdf = h.tSdf;
+    out.alpha = h.alpha;
+    out.brick = h.brick;
+    return out;
+}
+
 AovImage renderReference(const Scene& scene, const FrameDesc& desc, ReferenceStats* stats) {
     GeometryBuffers geometry = buildGeometryBuffers(scene.meshes);
     SdfSceneData fields = buildSdfSceneData(scene, {needsCoarseGrids(desc), needsFineGrids(desc)}, defaultSdfCacheDir());

@@ -16,4 +16,15 @@ struct ReferenceStats {
 
 AovImage renderReference(const Scene& scene, const FrameDesc& desc, ReferenceStats* stats = nullptr);
 
+// One Hybrid-B entry's brick intersection from t = 0 as the reference runs it
+// (intersectBrickEntry, brick_trace.h), for tests that compare brick walks. The caller binds
+// the frame's trace scene, SDF data and brick data.
+struct BrickEntryHit {
+    bool found = false;
+    float t = 0.0f, tSdf = 0.0f, alpha = 0.0f;
+    uint32_t brick = 0;
+};
+BrickEntryHit referenceBrickEntryHit(const gpu::FrameConstants& fc, uint32_t entry, const glm::vec3& origin,
+                                     const glm::vec3& direction, bool shadow);
+
 } // namespace meldrt

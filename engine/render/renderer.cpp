@@ -74,13 +74,14 @@ struct Renderer::Impl {
     // job per primitive) after the update pass, and the builds read them in the same command
     // buffer. Address 0 (no slotted brick): an inactive TLAS instance.
     std::vector<AccelerationStructure> entryBrickBlases;
-    std::vector<std::vector<uint32_t>> entryBrickSlotted; // the slotted bricks each BLAS holds
+    std::vector<std::vector<uint32_t>> entryBrickSlotted; // the slotted bricks each BLAS (rt) or tree (compute) holds
+    EntryBrickTrees entryTreeData;                          // compute: the brick node and leaf buffers' contents
     Buffer brickBoxJobs, brickBoxAabbs;
     std::vector<uint32_t> lastBoxJobs; // what brickBoxJobs holds (brickSnapshot)
     uint32_t brickBoxJobCount = 0;
     Pipeline brickBoxesPipeline;
     Buffer blendBricks;
-    std::vector<uint32_t> entryRecords; // what blendBricks holds: the entry records (rt)
+    std::vector<uint32_t> entryRecords; // what blendBricks holds: the entry records
     Buffer blendCells; // the regions' cell masks
     Buffer brickObjects, bricks, brickNodes, brickIndices, brickSlots, brickWords, brickActive, brickWork;
     uint32_t brickSlotCapacity = 0;
@@ -393,14 +394,16 @@ struct Renderer::Impl {
         return p.get();
     }
 
-    // rt: the frame's entry records (proximity.h): each procedural entry's contributors
-    // (frame.contributors, gathered once per frame), so no ray walks the proximity BVH.
-    // Selective Hybrid-B (plan): each procedural entry's BLAS holds only its slotted bricks, and
-    // its record maps its primitives back to bricks (bricks.rint).
+    // Both backends: the frame's entry records (proximity.h): each procedural entry's
+    // contributors (frame.contributors, gathered once per frame), so no ray walks the proximity
+    // BVH. Selective Hybrid-B (plan), rt: each procedural entry's BLAS holds only its slotted
+    // bricks, and its record maps its primitives back to bricks (bricks.rint); compute
+    // (FRAME_FLAG_ENTRY_BRICK_TREES): its record names its tree of slotted bricks.
     void updateEntryRecords(const FrameData& frame, const BrickPlan* plan) {
-        if (!rt) return;
         auto t0 = std::chrono::steady_clock::now();
-        bool selectiveBricks = plan && (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) != 0;
+        bool selectiveBricks = rt && plan && (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) != 0;
+        bool entryTrees = plan && (frame.constants.flags & gpu::FRAME_FLAG_ENTRY_BRICK_TREES) != 0;
+        if (entryTrees) updateEntryBrickTrees(frame, *plan);
         blasBuilds.clear();
         brickBoxJobCount = 0;
         std::vector<uint8_t> refreshed(frame.entries.size(), 0); // entries with a brick refreshed this frame
@@ -440,6 +443,7 @@ struct Renderer::Impl {
                     }
                 }
             }
+            if (entryTrees) slotted = {entryTreeData.entryNode.at(e), entryTreeData.entryIndex.at(e)};
             records[e] = uint32_t(records.size());
             appendEntryRecord(records, frame.contributors.at(e), slotted);
         }
@@ -465,6 +469,24 @@ struct Renderer::Impl {
         }
         if (selectiveBricks)
             stats.regionBlasMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    }
+
+    // Compute, selective Hybrid-B: the entries' trees of their slotted bricks, after the object
+    // trees in the brick node and leaf buffers; rebuilt when a slotted set changes.
+    void updateEntryBrickTrees(const FrameData& frame, const BrickPlan& plan) {
+        std::vector<std::vector<uint32_t>> sets(frame.entries.size());
+        for (size_t e = 0; e < frame.entries.size(); ++e) {
+            const gpu::GpuInstance& entry = frame.entries[e];
+            if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
+            const gpu::GpuBrickObject& bo = brickSet->objects[entry.objectIndex];
+            for (uint32_t b = 0; b < bo.brickCount; ++b)
+                if (plan.slotTable[entry.brickSlotOffset + b] != gpu::NO_BLEND_REGION) sets[e].push_back(b);
+        }
+        if (sets == entryBrickSlotted && entryTreeData.entryNode.size() == frame.entries.size()) return;
+        entryBrickSlotted = std::move(sets);
+        entryTreeData = buildEntryBrickTrees(*brickSet, frame.entries, plan.slotTable);
+        refillStorageBuffer(ctx, brickNodes, entryTreeData.nodes, MemoryCategory::AccelStructures);
+        refillStorageBuffer(ctx, brickIndices, entryTreeData.indices, MemoryCategory::AccelStructures);
     }
 
     std::vector<TlasEntry> tlasEntries(const FrameData& frame) const {
@@ -749,6 +771,9 @@ void Renderer::renderFrameImpl(const FrameDesc& desc) {
             m.stats.bricksUpdated = work;
             m.stats.bricksTotal = plan.bricksTotal;
             m.stats.bricksSlotted = plan.ownSlots;
+            // compute: walk each entry's tree of slotted bricks, not its object's of all.
+            if (!m.rt && (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) != 0)
+                frame.constants.flags |= gpu::FRAME_FLAG_ENTRY_BRICK_TREES;
             m.updateEntryRecords(frame, &plan);
             m.uploadBrickPlan(std::move(plan));
         } else {

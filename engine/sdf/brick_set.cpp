@@ -178,4 +178,5 @@ uint fetchBrickActive(uint i) { return at(boundBricks().active, i, "active"); }
 uint fetchBrickPoolWord(uint i) { return at(boundBricks().pool, i, "brick pool word"); }
 BvhNode fetchBrickNode(uint i) { return at(boundBricks().set->nodes, i, "brick node"); }
 uint fetchBrickIndex(uint i) { return at(boundBricks().set->indices, i, "brick index"); }
+uint fetchBlendBrick(uint i) { return at(boundBricks().records, i, "entry record"); }
 } // namespace meldrt::gpu

@@ -50,6 +50,7 @@ struct CpuBrickData {
     std::vector<uint32_t> words;     // BRICK_SLOT_WORDS per slot: its header (gpu_types.h)
     std::vector<uint32_t> active;    // per slot
     std::vector<uint32_t> pool;      // the brick pool: [words in use, size], then the stored texel blocks
+    std::vector<uint32_t> records;   // entry records (proximity.h), where C++ reads them as a backend does
 
     class Bind {
     public:

@@ -13,6 +13,9 @@ layout(constant_id = 0) const uint SPEC_PIPELINE = 0u; // PIPELINE_*, equal to f
 #define MELDRT_LOOP_ATTRIBUTES // SHARED_DONT_UNROLL loops stay loops (common.h)
 #define MELDRT_SPECIALIZED_TRACE
 #define MELDRT_ONE_TRACE_SITE
+// Contributors come from the frame's entry records (proximity.h), written by the CPU: a
+// proximity walk per ray and entry cost a quarter of a static Hybrid-B frame.
+#define MELDRT_ENTRY_CONTRIBUTORS(entry) entryRecordContributors(fetchBlendBrick(entry))
 #include "resources.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;

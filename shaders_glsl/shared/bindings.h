@@ -29,7 +29,7 @@ SHARED_CONST uint BINDING_BRICK_NODES = 20;     // BvhNode: per-object brick BVH
 SHARED_CONST uint BINDING_BRICK_INDICES = 21;   // brick indices referenced by their leaves
 SHARED_CONST uint BINDING_BRICK_WORK = 22;      // GpuBrickWork per refreshed brick this frame
 SHARED_CONST uint BINDING_BLEND_REGIONS = 23;  // GpuBlendRegion per blend region (selective scheme)
-SHARED_CONST uint BINDING_BLEND_BRICKS = 24;  // rt: the entry records (proximity.h), per entry the offset of its record,
+SHARED_CONST uint BINDING_BLEND_BRICKS = 24;  // the entry records (proximity.h), per entry the offset of its record,
                                                // then the records: its contributors, then for selective Hybrid-B the
                                                // brick (within its object) of each primitive of its BLAS
 SHARED_CONST uint BINDING_BLEND_CELLS = 25;   // uint: the blend regions' cell masks (GpuBlendRegion::cellMasks)

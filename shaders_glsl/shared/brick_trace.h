@@ -326,8 +326,11 @@ SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick,
 }
 
 // Compute backend / C++: every brick of the entry's object that the ray's box test reaches,
-// through the object's brick BVH (object space), keeping the closest accepted result.
-// The entry's contributors are gathered once, up front (list: for the shading too).
+// through the object's brick BVH (object space), keeping the closest accepted result. With
+// FRAME_FLAG_ENTRY_BRICK_TREES (compute, selective scheme) the walk is the entry's own tree of
+// its slotted bricks instead (EntryBrickTrees, brick_schedule.h), named by its record: the same
+// bricks that have a slot, without the walk through those that have none.
+// The entry's contributors are read once, up front (list: for the shading too).
 SHARED_INLINE bool intersectBrickEntryList(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
                                            bool shadow, OUT(float) tHit, OUT(HybridHit) best, OUT(ContributorList) list) {
     tHit = tMax;
@@ -338,27 +341,38 @@ SHARED_INLINE bool intersectBrickEntryList(IN(FrameConstants) fc, uint entry, IN
     GpuBrickObject bo = fetchBrickObject(inst.objectIndex);
     if (bo.brickCount == 0u) return false;
     list = MELDRT_ENTRY_CONTRIBUTORS(entry);
+    bool selective = (fc.flags & FRAME_FLAG_BLEND_BRICKS) != 0u;
+    bool ownTree = (fc.flags & FRAME_FLAG_ENTRY_BRICK_TREES) != 0u;
+    uint nodeBase = bo.nodeOffset;
+    uint indexBase = bo.indexOffset;
+    if (ownTree) {
+        uint record = fetchBlendBrick(entry) + ENTRY_RECORD_LIST_WORDS;
+        nodeBase = fetchBlendBrick(record);
+        indexBase = fetchBlendBrick(record + 1u);
+        if (nodeBase == NO_BLEND_REGION) return false; // no slotted brick: the entry is its triangles
+    }
     Ray objectRay = transformRay(inst.objectFromWorld, worldRay);
     vec3 invDir = bvhSafeInverse(objectRay.direction);
     uint stack[BRICK_BVH_STACK_SIZE];
     uint sp = 0u;
-    stack[sp++] = bo.nodeOffset;
+    stack[sp++] = nodeBase;
     bool found = false;
-    bool selective = (fc.flags & FRAME_FLAG_BLEND_BRICKS) != 0u;
     while (sp > 0u) {
         BvhNode node = fetchBrickNode(stack[--sp]);
         float tEnter;
         if (!intersectAabb(objectRay, invDir, node.lo, node.hi, tMin, bvhWidenFar(tHit), tEnter)) continue;
         if (node.count == 0u) {
             if (sp + 2u > BRICK_BVH_STACK_SIZE) continue; // cannot happen for the trees we build
-            stack[sp++] = bo.nodeOffset + node.first + 1u;
-            stack[sp++] = bo.nodeOffset + node.first;
+            stack[sp++] = nodeBase + node.first + 1u;
+            stack[sp++] = nodeBase + node.first;
             continue;
         }
         for (uint k = 0u; k < node.count; ++k) {
-            uint brick = bo.firstBrick + fetchBrickIndex(bo.indexOffset + node.first + k);
-            // Selective scheme: a slotless brick is the triangles' (one read, not a brick's setup).
-            if (selective && fetchBrickSlot(inst.brickSlotOffset + brick - bo.firstBrick) == NO_BLEND_REGION) continue;
+            uint brick = bo.firstBrick + fetchBrickIndex(indexBase + node.first + k);
+            // Selective scheme: a slotless brick is the triangles' (one read, not a brick's setup);
+            // an entry's own tree holds slotted bricks only.
+            if (selective && !ownTree && fetchBrickSlot(inst.brickSlotOffset + brick - bo.firstBrick) == NO_BLEND_REGION)
+                continue;
             float t;
             HybridHit h;
             if (intersectBrickList(fc, entry, brick, worldRay, tMin, tHit, shadow, t, h, list, true)) {

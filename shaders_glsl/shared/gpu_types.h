@@ -18,6 +18,7 @@ SHARED_CONST uint MASK_BLEND_REGION = 0x08u;
 SHARED_CONST uint FRAME_FLAG_FINE_GRID = 1u;     // mesh fields sample the fine grid (SDF-only baseline)
 SHARED_CONST uint FRAME_FLAG_BLEND_REGIONS = 2u; // selective Hybrid-A: procedural hits are blend regions
 SHARED_CONST uint FRAME_FLAG_BLEND_BRICKS = 4u;  // selective Hybrid-B: bricks without a slot are not there
+SHARED_CONST uint FRAME_FLAG_ENTRY_BRICK_TREES = 8u; // compute, selective Hybrid-B: entry records name trees of slotted bricks
 
 // An instance-BVH leaf slot with this bit set holds blend region (slot & ~bit), not an entry.
 // A brick slot-table value of NO_BLEND_REGION: the brick is outside every blend region.

@@ -45,7 +45,7 @@ struct ContributorList {
 #ifdef __cplusplus
 BvhNode fetchProximityNode(uint i);
 uint fetchProximityIndex(uint i);
-uint fetchBlendBrick(uint i); // rt's entry records (entryRecordContributors)
+uint fetchBlendBrick(uint i); // the entry records (CpuBrickData::records in C++)
 GpuBox fetchInstanceBounds(uint instanceIndex);
 #endif
 
@@ -179,7 +179,7 @@ SHARED_INLINE ContributorList gatherContributors(uint instanceIndex) {
     return proximityFinish(instanceIndex, c);
 }
 
-// Entry records, per frame (rt backend, BINDING_BLEND_BRICKS): word e is the offset of entry e's
+// Entry records, per frame (both backends, BINDING_BLEND_BRICKS): word e is the offset of entry e's
 // record, which starts with the entry's contributor list as the CPU gathered it for the frame
 // (ENTRY_RECORD_LIST_WORDS words: count, overflow, ids; appendEntryRecord writes it); selective
 // Hybrid-B appends the brick of each primitive of the entry's BLAS (bricks.rint). The CPU runs
@@ -198,8 +198,8 @@ SHARED_INLINE ContributorList entryRecordContributors(uint record) {
 }
 #endif
 
-// Where a shader needs an entry's contributors: rt_common.glsl reads them from the entry
-// records; the compute backend (which gathers once per entry and ray) and C++ gather them.
+// Where a shader needs an entry's contributors: rt_common.glsl and compute/trace.comp read them
+// from the entry records; C++ gathers them.
 #ifndef MELDRT_ENTRY_CONTRIBUTORS
 #define MELDRT_ENTRY_CONTRIBUTORS(entry) gatherContributors(entry)
 #endif

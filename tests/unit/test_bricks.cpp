@@ -20,9 +20,6 @@ bool backendHybridTriangle(const Ray&, float, float, TriangleHit&) {
     throw std::logic_error("backendHybridTriangle: not available in the brick unit tests");
 }
 } // namespace
-// entryRecordContributors reads the rt backend's entry records: here, the test's copy.
-const std::vector<uint32_t>* gBlendBricks = nullptr;
-uint fetchBlendBrick(uint i) { return gBlendBricks->at(i); }
 } // namespace meldrt::gpu
 
 #include "shared/brick_trace.h"
@@ -420,7 +417,10 @@ TEST_CASE("an entry record carries the entry's contributors as the shaders gathe
     }
     REQUIRE(procedural > 0);
     CHECK(blending > 0); // the default scene blends: lists longer than the entry itself
-    gpu::gBlendBricks = &buffer;
+    CpuBrickData records; // entryRecordContributors reads them through CpuBrickData
+    records.set = &fixture.set;
+    records.records = buffer;
+    CpuBrickData::Bind bindRecords(records);
     for (uint32_t e = 0; e < frame.entries.size(); ++e) {
         if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
         gpu::ContributorList read = gpu::entryRecordContributors(buffer[e]);
@@ -430,7 +430,97 @@ TEST_CASE("an entry record carries the entry's contributors as the shaders gathe
         for (uint32_t p = 0; p < bricks[e].size(); ++p)
             CHECK(buffer.at(buffer[e] + gpu::ENTRY_RECORD_LIST_WORDS + p) == bricks[e][p]);
     }
-    gpu::gBlendBricks = nullptr;
+}
+
+TEST_CASE("an entry's own tree of slotted bricks finds what its object's tree finds", "[bricks]") {
+    // The compute backend's walk (FRAME_FLAG_ENTRY_BRICK_TREES) against the C++ reference's
+    // (every candidate brick, slotless ones skipped): each tree holds exactly its entry's slotted
+    // bricks, and random primary and shadow rays at each blending entry get the same hit.
+    for (const char* name : {"default", "grid"}) {
+        Scene scene = std::string(name) == "grid" ? makeGridScene(smallGrid()) : loadTestScene("scenes/default.json");
+        SelectiveBricks fx(scene);
+        FrameData frame;
+        BrickPlan plan = fx.frame(scene, &frame);
+        EntryBrickTrees trees = buildEntryBrickTrees(fx.set, frame.entries, plan.slotTable);
+        BrickSetData treeSet = fx.set;
+        treeSet.nodes = trees.nodes;
+        treeSet.indices = trees.indices;
+        CpuBrickData treeData = fx.data;
+        treeData.set = &treeSet;
+        treeData.records.assign(frame.entries.size(), 0u);
+        uint32_t withTree = 0;
+        for (uint32_t e = 0; e < frame.entries.size(); ++e) {
+            const gpu::GpuInstance& entry = frame.entries[e];
+            if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
+            const gpu::GpuBrickObject& bo = fx.set.objects[entry.objectIndex];
+            std::vector<uint32_t> slotted, leaves;
+            for (uint32_t b = 0; b < bo.brickCount; ++b)
+                if (plan.slotTable[entry.brickSlotOffset + b] != gpu::NO_BLEND_REGION) slotted.push_back(b);
+            if (trees.entryNode[e] != gpu::NO_BLEND_REGION) {
+                ++withTree;
+                std::vector<uint32_t> stack{trees.entryNode[e]};
+                while (!stack.empty()) {
+                    gpu::BvhNode n = trees.nodes.at(stack.back());
+                    stack.pop_back();
+                    if (n.count == 0) {
+                        stack.push_back(trees.entryNode[e] + n.first);
+                        stack.push_back(trees.entryNode[e] + n.first + 1);
+                        continue;
+                    }
+                    for (uint32_t k = 0; k < n.count; ++k) leaves.push_back(trees.indices.at(trees.entryIndex[e] + n.first + k));
+                }
+            }
+            std::sort(leaves.begin(), leaves.end());
+            CHECK(leaves == slotted);
+            treeData.records[e] = uint32_t(treeData.records.size());
+            appendEntryRecord(treeData.records, frame.contributors.at(e), {trees.entryNode[e], trees.entryIndex[e]});
+        }
+        REQUIRE(withTree > 0);
+        CpuTraceScene trace = CpuTraceScene::fromBuffers(buildGeometryBuffers(scene.meshes), frame.entries, frame.entryBvh);
+        CpuSdfData sdf{fx.fields.gridValues, fx.fields.objects, frame.proximity, frame.entryBounds};
+        CpuTraceScene::Bind bindTrace(trace);
+        CpuSdfData::Bind bindSdf(sdf);
+        gpu::FrameConstants treeConstants = frame.constants;
+        treeConstants.flags |= gpu::FRAME_FLAG_ENTRY_BRICK_TREES;
+        std::mt19937 rng(23);
+        std::uniform_real_distribution<float> u(0.0f, 1.0f);
+        uint32_t rays = 0, hits = 0, brickDiffers = 0;
+        for (uint32_t e = 0; e < frame.entries.size(); ++e) {
+            if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
+            gpu::GpuBox box = frame.entryBounds[e];
+            for (int k = 0; k < 300; ++k) {
+                glm::vec3 target = box.lo + (box.hi - box.lo) * glm::vec3(u(rng), u(rng), u(rng));
+                glm::vec3 dir = glm::normalize(glm::vec3(u(rng), u(rng), u(rng)) - 0.5f);
+                gpu::Ray ray;
+                ray.origin = target - dir * (2.0f * glm::length(box.hi - box.lo));
+                ray.direction = dir;
+                for (bool shadow : {false, true}) {
+                    BrickEntryHit ha, hb;
+                    {
+                        CpuBrickData::Bind bind(fx.data);
+                        ha = referenceBrickEntryHit(frame.constants, e, ray.origin, ray.direction, shadow);
+                    }
+                    {
+                        CpuBrickData::Bind bind(treeData);
+                        hb = referenceBrickEntryHit(treeConstants, e, ray.origin, ray.direction, shadow);
+                    }
+                    ++rays;
+                    REQUIRE(ha.found == hb.found);
+                    if (!ha.found) continue;
+                    ++hits;
+                    CHECK(ha.t == hb.t);
+                    CHECK(ha.tSdf == hb.tSdf);
+                    CHECK(ha.alpha == hb.alpha);
+                    // Two bricks can give the same root where they share border texels; the
+                    // walk order picks one.
+                    brickDiffers += ha.brick != hb.brick;
+                }
+            }
+        }
+        INFO(name << ": " << rays << " rays, " << hits << " hits, " << brickDiffers << " from another brick");
+        CHECK(hits > rays / 20);
+        CHECK(brickDiffers * 100 <= hits);
+    }
 }
 
 TEST_CASE("slot words hold 8-bit voxel distances: round to the nearest step, clamp, keep the sign", "[bricks]") {
