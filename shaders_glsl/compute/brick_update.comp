@@ -91,8 +91,12 @@ void main() {
     barrier();
     // Threads of the first 125 texels write a stored block each.
     if (tid < BRICK_BLOCKS && s_fits != 0u && ((mask[tid >> 5u] >> (tid & 31u)) & 1u) != 0u) {
-        uint w = tid >> 5u;
-        uint rank = ((brickPackPrefix(mask) >> (8u * w)) & 0xffu) + uint(bitCount(mask[w] & ((1u << (tid & 31u)) - 1u)));
+        // Where the trace will look for it: brickBlockWord of the header written above.
+        BrickSlotView view;
+        view.mask = mask;
+        view.prefix = brickPackPrefix(mask);
+        view.offset = s_offset;
+        uint at = brickBlockWord(view, tid);
         uvec3 b = uvec3(tid % BRICK_BLOCKS_PER_AXIS, (tid / BRICK_BLOCKS_PER_AXIS) % BRICK_BLOCKS_PER_AXIS,
                         tid / (BRICK_BLOCKS_PER_AXIS * BRICK_BLOCKS_PER_AXIS));
         int t[8];
@@ -100,7 +104,6 @@ void main() {
             uvec3 c = 2u * b + uvec3(k & 1u, (k >> 1u) & 1u, k >> 2u);
             t[k] = s_texel[brickTexelIndex(0u, c.x, c.y, c.z)];
         }
-        uint at = s_offset + rank * BRICK_BLOCK_WORDS;
         brickPool[at] = brickPackTexels(t[0], t[1], t[2], t[3]);
         brickPool[at + 1u] = brickPackTexels(t[4], t[5], t[6], t[7]);
     }
