@@ -30,8 +30,9 @@ SHARED_CONST uint BINDING_BRICK_INDICES = 21;   // brick indices referenced by t
 SHARED_CONST uint BINDING_BRICK_WORK = 22;      // GpuBrickWork per refreshed brick this frame
 SHARED_CONST uint BINDING_BLEND_REGIONS = 23;  // GpuBlendRegion per blend region (selective scheme)
 SHARED_CONST uint BINDING_BLEND_BRICKS = 24;  // the entry records (proximity.h), per entry the offset of its record,
-                                               // then the records: its contributors, then for selective Hybrid-B the
-                                               // brick (within its object) of each primitive of its BLAS
+                                               // then the records: its contributors, then for selective Hybrid-B on rt the
+                                               // brick (within its object) of each primitive of its BLAS, on compute
+                                               // the root and first leaf of its tree of slotted bricks
 SHARED_CONST uint BINDING_BLEND_CELLS = 25;   // uint: the blend regions' cell masks (GpuBlendRegion::cellMasks)
 SHARED_CONST uint BINDING_BRICK_BOX_JOBS = 26; // rt, selective Hybrid-B: [count, then (entry, brick within its object) per
                                                // BLAS primitive rebuilt this frame] (compute/brick_boxes.comp)

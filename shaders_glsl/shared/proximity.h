@@ -182,7 +182,8 @@ SHARED_INLINE ContributorList gatherContributors(uint instanceIndex) {
 // Entry records, per frame (both backends, BINDING_BLEND_BRICKS): word e is the offset of entry e's
 // record, which starts with the entry's contributor list as the CPU gathered it for the frame
 // (ENTRY_RECORD_LIST_WORDS words: count, overflow, ids; appendEntryRecord writes it); selective
-// Hybrid-B appends the brick of each primitive of the entry's BLAS (bricks.rint). The CPU runs
+// Hybrid-B appends, on rt, the brick of each primitive of the entry's BLAS (bricks.rint), on
+// compute the root and first leaf of its tree of slotted bricks (EntryBrickTrees). The CPU runs
 // gatherContributors, the same code on the same data, so an intersection or a shading reads the
 // very list it would gather, without a proximity walk per ray.
 SHARED_CONST uint ENTRY_RECORD_LIST_WORDS = 2u + MAX_BLEND_CONTRIBUTORS;
