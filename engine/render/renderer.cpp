@@ -174,8 +174,10 @@ struct Renderer::Impl {
         // below 2 GiB: llvmpipe addresses storage buffers with signed 32-bit offsets (a 2.9 GB
         // texel buffer crashed its shaders), and other drivers' storage ranges stop at 2-4 GiB.
         constexpr uint64_t kMaxTexelBufferBytes = (uint64_t(1) << 31) - 1;
-        // A slot takes its header and at most every block of the pool.
-        uint64_t slotBytes = uint64_t(gpu::BRICK_SLOT_WORDS + gpu::BRICK_MAX_POOL_WORDS) * sizeof(uint32_t);
+        // A slot takes its header and at most every block of the pool; on compute its brick
+        // also takes a leaf and an inner node of its entry's tree (buildEntryBrickTrees).
+        uint64_t slotBytes = uint64_t(gpu::BRICK_SLOT_WORDS + gpu::BRICK_MAX_POOL_WORDS) * sizeof(uint32_t) +
+                             (rt ? 0 : 2 * sizeof(gpu::BvhNode) + sizeof(uint32_t));
         uint64_t budget = ctx.deviceMemoryBudget() ? ctx.deviceMemoryBudget() : UINT64_MAX;
         uint64_t bufferCap = std::min<uint64_t>(ctx.maxBufferBytes(), kMaxTexelBufferBytes);
         bool bufferLimited = bufferCap < budget;
