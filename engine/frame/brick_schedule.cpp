@@ -345,34 +345,41 @@ void runBrickWorkCpu(const gpu::FrameConstants& fc, const BrickPlan& plan, CpuBr
     }
 }
 
+std::vector<std::vector<uint32_t>> entrySlottedBricks(const BrickSetData& set, const std::vector<gpu::GpuInstance>& entries,
+                                                      const std::vector<uint32_t>& slotTable) {
+    std::vector<std::vector<uint32_t>> out(entries.size());
+    for (size_t e = 0; e < entries.size(); ++e) {
+        const gpu::GpuInstance& entry = entries[e];
+        if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
+        const gpu::GpuBrickObject& bo = set.objects.at(entry.objectIndex);
+        for (uint32_t b = 0; b < bo.brickCount; ++b)
+            if (slotTable.at(size_t(entry.brickSlotOffset) + b) != gpu::NO_BLEND_REGION) out[e].push_back(b);
+    }
+    return out;
+}
+
 EntryBrickTrees buildEntryBrickTrees(const BrickSetData& set, const std::vector<gpu::GpuInstance>& entries,
-                                     const std::vector<uint32_t>& slotTable) {
+                                     const std::vector<std::vector<uint32_t>>& slotted) {
     EntryBrickTrees out;
     out.nodes = set.nodes;
     out.indices = set.indices;
     out.entryNode.assign(entries.size(), gpu::NO_BLEND_REGION);
     out.entryIndex.assign(entries.size(), 0u);
-    std::vector<uint32_t> slotted;
     std::vector<Aabb> boxes;
-    for (size_t e = 0; e < entries.size(); ++e) {
-        const gpu::GpuInstance& entry = entries[e];
-        if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
-        const gpu::GpuBrickObject& bo = set.objects.at(entry.objectIndex);
-        slotted.clear();
+    for (size_t e = 0; e < entries.size() && e < slotted.size(); ++e) {
+        if (slotted[e].empty()) continue;
+        const gpu::GpuBrickObject& bo = set.objects.at(entries[e].objectIndex);
         boxes.clear();
-        for (uint32_t b = 0; b < bo.brickCount; ++b) {
-            if (slotTable.at(size_t(entry.brickSlotOffset) + b) == gpu::NO_BLEND_REGION) continue;
+        for (uint32_t b : slotted[e]) {
             const gpu::GpuBrick& brick = set.bricks.at(size_t(bo.firstBrick) + b);
-            slotted.push_back(b);
             boxes.push_back(Aabb{brick.lo, brick.hi});
         }
-        if (slotted.empty()) continue;
         InstanceBvh bvh = buildInstanceBvh(boxes);
         // Slotted bricks are bounded by the slot limit, far below 2^32 nodes.
         out.entryNode[e] = uint32_t(out.nodes.size());
         out.entryIndex[e] = uint32_t(out.indices.size());
         out.nodes.insert(out.nodes.end(), bvh.nodes.begin(), bvh.nodes.end());
-        for (uint32_t k : bvh.indices) out.indices.push_back(slotted[k]);
+        for (uint32_t k : bvh.indices) out.indices.push_back(slotted[e][k]);
     }
     return out;
 }

@@ -132,7 +132,13 @@ struct EntryBrickTrees {
     std::vector<uint32_t> indices;
     std::vector<uint32_t> entryNode, entryIndex;
 };
+// slotted: per entry, its slotted bricks (entrySlottedBricks).
 EntryBrickTrees buildEntryBrickTrees(const BrickSetData& set, const std::vector<gpu::GpuInstance>& entries,
-                                     const std::vector<uint32_t>& slotTable);
+                                     const std::vector<std::vector<uint32_t>>& slotted);
+
+// Per entry, the bricks (within its object) that have a slot in slotTable, in brick order; none
+// for entries that are not selective Hybrid-B field entries (MASK_HYBRID_PROCEDURAL alone).
+std::vector<std::vector<uint32_t>> entrySlottedBricks(const BrickSetData& set, const std::vector<gpu::GpuInstance>& entries,
+                                                      const std::vector<uint32_t>& slotTable);
 
 } // namespace meldrt

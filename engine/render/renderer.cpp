@@ -403,9 +403,12 @@ struct Renderer::Impl {
     // (FRAME_FLAG_ENTRY_BRICK_TREES): its record names its tree of slotted bricks.
     void updateEntryRecords(const FrameData& frame, const BrickPlan* plan) {
         auto t0 = std::chrono::steady_clock::now();
-        bool selectiveBricks = rt && plan && (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) != 0;
+        bool selective = plan && (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) != 0;
+        bool selectiveBricks = rt && selective;
         bool entryTrees = plan && (frame.constants.flags & gpu::FRAME_FLAG_ENTRY_BRICK_TREES) != 0;
-        if (entryTrees) updateEntryBrickTrees(frame, *plan);
+        std::vector<std::vector<uint32_t>> slottedOf; // per entry, its slotted bricks
+        if (selective) slottedOf = entrySlottedBricks(*brickSet, frame.entries, plan->slotTable);
+        if (entryTrees) updateEntryBrickTrees(frame, std::move(slottedOf));
         blasBuilds.clear();
         brickBoxJobCount = 0;
         std::vector<uint8_t> refreshed(frame.entries.size(), 0); // entries with a brick refreshed this frame
@@ -422,15 +425,14 @@ struct Renderer::Impl {
         std::vector<Rebuild> rebuilds;
         std::vector<uint32_t> jobs{0u}; // brick_boxes.comp's: [count, (entry, brick) per job]
         std::vector<uint32_t> records(frame.entries.size(), 0); // per entry: offset of its record
-        std::vector<uint32_t> slotted;
+        std::vector<uint32_t> tail; // after the contributors: rt, the BLAS's bricks; compute, the tree
         for (size_t e = 0; e < frame.entries.size(); ++e) {
             const gpu::GpuInstance& entry = frame.entries[e];
             if ((entry.mask & gpu::MASK_HYBRID_PROCEDURAL) == 0) continue;
-            slotted.clear();
+            tail.clear();
             if (selectiveBricks && entry.mask == gpu::MASK_HYBRID_PROCEDURAL) {
-                const gpu::GpuBrickObject& bo = brickSet->objects[entry.objectIndex];
-                for (uint32_t b = 0; b < bo.brickCount; ++b)
-                    if (plan->slotTable[entry.brickSlotOffset + b] != gpu::NO_BLEND_REGION) slotted.push_back(b);
+                const std::vector<uint32_t>& slotted = slottedOf[e];
+                tail = slotted;
                 // The surface boxes change with the values: a refreshed brick rebuilds its BLAS.
                 bool changed = slotted != entryBrickSlotted[e] || (entryBrickBlases[e].address() == 0 && !slotted.empty());
                 if (changed || (refreshed[e] && !slotted.empty())) {
@@ -445,9 +447,9 @@ struct Renderer::Impl {
                     }
                 }
             }
-            if (entryTrees) slotted = {entryTreeData.entryNode.at(e), entryTreeData.entryIndex.at(e)};
+            if (entryTrees) tail = {entryTreeData.entryNode.at(e), entryTreeData.entryIndex.at(e)};
             records[e] = uint32_t(records.size());
-            appendEntryRecord(records, frame.contributors.at(e), slotted);
+            appendEntryRecord(records, frame.contributors.at(e), tail);
         }
         if (!rebuilds.empty()) {
             brickBoxJobCount = uint32_t(jobs.size() / 2);
@@ -475,18 +477,10 @@ struct Renderer::Impl {
 
     // Compute, selective Hybrid-B: the entries' trees of their slotted bricks, after the object
     // trees in the brick node and leaf buffers; rebuilt when a slotted set changes.
-    void updateEntryBrickTrees(const FrameData& frame, const BrickPlan& plan) {
-        std::vector<std::vector<uint32_t>> sets(frame.entries.size());
-        for (size_t e = 0; e < frame.entries.size(); ++e) {
-            const gpu::GpuInstance& entry = frame.entries[e];
-            if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
-            const gpu::GpuBrickObject& bo = brickSet->objects[entry.objectIndex];
-            for (uint32_t b = 0; b < bo.brickCount; ++b)
-                if (plan.slotTable[entry.brickSlotOffset + b] != gpu::NO_BLEND_REGION) sets[e].push_back(b);
-        }
-        if (sets == entryBrickSlotted && entryTreeData.entryNode.size() == frame.entries.size()) return;
-        entryBrickSlotted = std::move(sets);
-        entryTreeData = buildEntryBrickTrees(*brickSet, frame.entries, plan.slotTable);
+    void updateEntryBrickTrees(const FrameData& frame, std::vector<std::vector<uint32_t>> slotted) {
+        if (slotted == entryBrickSlotted && entryTreeData.entryNode.size() == frame.entries.size()) return;
+        entryBrickSlotted = std::move(slotted);
+        entryTreeData = buildEntryBrickTrees(*brickSet, frame.entries, entryBrickSlotted);
         refillStorageBuffer(ctx, brickNodes, entryTreeData.nodes, MemoryCategory::AccelStructures);
         refillStorageBuffer(ctx, brickIndices, entryTreeData.indices, MemoryCategory::AccelStructures);
     }

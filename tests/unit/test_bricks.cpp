@@ -441,7 +441,8 @@ TEST_CASE("an entry's own tree of slotted bricks finds what its object's tree fi
         SelectiveBricks fx(scene);
         FrameData frame;
         BrickPlan plan = fx.frame(scene, &frame);
-        EntryBrickTrees trees = buildEntryBrickTrees(fx.set, frame.entries, plan.slotTable);
+        std::vector<std::vector<uint32_t>> slottedOf = entrySlottedBricks(fx.set, frame.entries, plan.slotTable);
+        EntryBrickTrees trees = buildEntryBrickTrees(fx.set, frame.entries, slottedOf);
         BrickSetData treeSet = fx.set;
         treeSet.nodes = trees.nodes;
         treeSet.indices = trees.indices;
@@ -471,6 +472,7 @@ TEST_CASE("an entry's own tree of slotted bricks finds what its object's tree fi
                 }
             }
             std::sort(leaves.begin(), leaves.end());
+            CHECK(slottedOf[e] == slotted);
             CHECK(leaves == slotted);
             treeData.records[e] = uint32_t(treeData.records.size());
             appendEntryRecord(treeData.records, frame.contributors.at(e), {trees.entryNode[e], trees.entryIndex[e]});
