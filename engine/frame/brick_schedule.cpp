@@ -7,9 +7,12 @@
 #include "frame/resource_budget.h"
 #include "sdf/cpu_sdf_data.h"
 #include "shared/brick_layout.h"
+#include "shared/brick_update.h"
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstring>
 #include <exception>
 #include <thread>
 #include <utility>
@@ -34,7 +37,64 @@ bool voxelHoldsZero(const std::vector<int>& texels, uint32_t x, uint32_t y, uint
     return gpu::brickVoxelHoldsZero(qmin, qmax);
 }
 
+bool samePose(const gpu::GpuBrickPose& a, const gpu::GpuBrickPose& b) { return std::memcmp(&a, &b, sizeof(a)) == 0; }
+
+gpu::GpuBrickPose identityPose() {
+    gpu::GpuBrickPose pose{};
+    pose.c0 = {1.0f, 0.0f, 0.0f};
+    pose.c1 = {0.0f, 1.0f, 0.0f};
+    pose.c2 = {0.0f, 0.0f, 1.0f};
+    pose.c3 = {0.0f, 0.0f, 0.0f};
+    pose.distanceScale = 1.0f;
+    return pose;
+}
+
 } // namespace
+
+gpu::GpuBrickPoses entryBrickPoses(const FrameData& frame, uint32_t e) {
+    gpu::GpuBrickPoses out{};
+    for (uint32_t k = 0; k < gpu::MAX_BLEND_CONTRIBUTORS; ++k) out.ids[k] = 0xFFFFFFFFu;
+    if (e >= frame.entries.size()) return out;
+    const gpu::ContributorList& list = frame.contributors.at(e);
+    if (list.count == 0 || list.count > gpu::MAX_BLEND_CONTRIBUTORS || list.ids[0] != e)
+        throw Error("brick poses: a contributor list does not start with its entry");
+    for (uint32_t k = 0; k < list.count; ++k) {
+        out.ids[k] = list.ids[k];
+        out.poses[k] = k == 0 ? identityPose() : brickPose(frame.entries[e], frame.entries.at(list.ids[k]));
+    }
+    return out;
+}
+
+std::vector<uint8_t> entryBrickReaches(const BrickSetData& set, const FrameData& frame, uint32_t e) {
+    const gpu::GpuInstance& entry = frame.entries.at(e);
+    const gpu::ContributorList& list = frame.contributors.at(e);
+    const gpu::GpuBrickObject& bo = set.objects.at(entry.objectIndex);
+    std::vector<uint8_t> reach(bo.brickCount, 1);
+    for (uint32_t b = 0; b < bo.brickCount; ++b) {
+        const gpu::GpuBrick& brick = set.bricks[bo.firstBrick + b];
+        Aabb local;
+        local.lo = brick.lo;
+        local.hi = brick.hi;
+        Aabb world = transformAabb(entry.worldFromObject, local);
+        for (uint32_t k = 1; k < list.count; ++k)
+            if (boxesOverlap(world, frame.entryBounds.at(list.ids[k]))) reach[b] |= uint8_t(1u << k);
+    }
+    return reach;
+}
+
+gpu::GpuBrickPose brickPose(const gpu::GpuInstance& entry, const gpu::GpuInstance& contributor) {
+    glm::dmat4 m = glm::dmat4(contributor.objectFromWorld) * glm::dmat4(entry.worldFromObject);
+    // + 0.0f: a -0 would differ in its bits from the +0 of the frame before.
+    auto snap = [](double v) { return float(std::round(v / kBrickPoseSnap) * kBrickPoseSnap) + 0.0f; };
+    auto column = [&](int c) { return glm::vec3(snap(m[c][0]), snap(m[c][1]), snap(m[c][2])); };
+    gpu::GpuBrickPose pose{};
+    pose.c0 = column(0);
+    pose.c1 = column(1);
+    pose.c2 = column(2);
+    pose.c3 = column(3);
+    pose.distanceScale = float(double(contributor.scale) / std::max(double(entry.scale), 1e-12));
+    return pose;
+}
 
 uint32_t BrickScheduler::allocate() {
     if (!freeSlots_.empty()) {
@@ -91,12 +151,10 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     plan.compacted = compacted;
     bool stale = false; // some slot in the table keeps its values from an earlier frame
     std::vector<uint8_t> baseRefreshed(set_->bricks.size(), 0); // base slots computed this frame
-    std::vector<bool> moved(scene.instances.size(), false);
-    for (size_t e = 0; e < frame.entries.size(); ++e) {
-        if (frame.entries[e].mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
-        uint32_t i = frame.entryInstance[e];
-        moved[i] = !instances_[i].seen || instances_[i].worldFromObject != frame.entries[e].worldFromObject;
-    }
+    // Per entry, its contributors' poses (list order, the entry first), as the update reads them.
+    plan.poses.assign(std::max<size_t>(1, frame.entries.size()), entryBrickPoses(frame, UINT32_MAX));
+    for (uint32_t e = 0; e < frame.entries.size(); ++e)
+        if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL) plan.poses[e] = entryBrickPoses(frame, e);
     // Selective scheme: per entry, the bricks that another contributor's box reaches are the
     // candidates, and the region test (findBricks) keeps those where the blend can move the
     // surface. Entries are tested in batches on all hardware threads; a batch at a time, so a
@@ -105,19 +163,8 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     // boxes reach the brick (bit k: list entry k; bit 0, the entry itself, always), computed
     // once and used by the region test and the work lists alike.
     std::vector<std::vector<uint8_t>> reaches;
-    auto reachOf = [&](uint32_t e, const gpu::ContributorList& list, std::vector<uint8_t>& reach) {
-        const gpu::GpuInstance& entry = frame.entries[e];
-        const gpu::GpuBrickObject& bo = set_->objects[entry.objectIndex];
-        reach.assign(bo.brickCount, 1);
-        for (uint32_t b = 0; b < bo.brickCount; ++b) {
-            const gpu::GpuBrick& brick = set_->bricks[bo.firstBrick + b];
-            Aabb local;
-            local.lo = brick.lo;
-            local.hi = brick.hi;
-            Aabb world = transformAabb(entry.worldFromObject, local);
-            for (uint32_t k = 1; k < list.count; ++k)
-                if (boxesOverlap(world, frame.entryBounds[list.ids[k]])) reach[b] |= uint8_t(1u << k);
-        }
+    auto reachOf = [&](uint32_t e, const gpu::ContributorList&, std::vector<uint8_t>& reach) {
+        reach = entryBrickReaches(*set_, frame, e);
     };
     std::vector<std::vector<uint8_t>> keeps, masks; // masks: per brick, the list entries that matter
     uint32_t batchBegin = 0, batchEnd = 0;
@@ -169,6 +216,18 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
         st.bricks.resize(bo.brickCount);
         std::vector<uint32_t> pool; // this frame's st.pool
         entry.brickSlotOffset = uint32_t(plan.slotTable.size());
+        // List positions (bit k) whose contributor moved relative to the instance since the last
+        // frame: a new pair, or new bits (the entry's own pose is the identity).
+        const gpu::ContributorList& entryList = frame.contributors[e];
+        uint32_t movedPoses = 0;
+        for (uint32_t k = 1; k < entryList.count; ++k) {
+            uint32_t ki = frame.entryInstance[entryList.ids[k]];
+            bool same = false;
+            if (st.seen)
+                for (const auto& [instance, pose] : st.poses)
+                    if (instance == ki) same = samePose(pose, plan.poses[e].poses[k]);
+            if (!same) movedPoses |= 1u << k;
+        }
         plan.bricksTotal += bo.brickCount;
         if (selective && e >= batchEnd) {
             batchBegin = e;
@@ -188,7 +247,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             w.count = 1;
             // Selective: of the contributors whose boxes reach the brick, only those the region
             // test found can change the blend on its texels; the others are exact no-ops there.
-            uint32_t matter = reach[b] & (selective ? masks[e - batchBegin][b] : 0xFFu);
+            uint32_t matter = reach[b] & (selective ? masks[e - batchBegin][b] : 0xFFu) & ((1u << list.count) - 1u);
             for (uint32_t k = 1; k < list.count; ++k)
                 if (matter & (1u << k)) w.ids[w.count++] = list.ids[k];
             for (uint32_t k = w.count; k < gpu::BRICK_MAX_CONTRIBUTORS; ++k) w.ids[k] = e;
@@ -208,6 +267,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
                 uint32_t& base = baseSlot_[bo.firstBrick + b];
                 if (base == kNoSlot) { // the object's unblended field in this brick, computed once
                     base = allocate();
+                    ++plan.newSlots;
                     w.slot = base;
                     plan.work.push_back(w);
                     baseRefreshed[bo.firstBrick + b] = 1;
@@ -223,9 +283,12 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
                                     st.pool[bs.contributors] == w.count;
             for (uint32_t k = 0; sameContributors && k < w.count; ++k)
                 sameContributors = st.pool[bs.contributors + 1 + k] == frame.entryInstance[w.ids[k]];
-            bool refresh = mode == BrickUpdate::Full || blendChanged || refreshAll || !sameContributors;
-            for (uint32_t k = 0; k < w.count; ++k) refresh = refresh || moved[frame.entryInstance[w.ids[k]]];
-            if (bs.slot == kNoSlot) bs.slot = allocate();
+            bool refresh = mode == BrickUpdate::Full || blendChanged || refreshAll || !sameContributors ||
+                           (matter & movedPoses) != 0;
+            if (bs.slot == kNoSlot) {
+                bs.slot = allocate();
+                ++plan.newSlots;
+            }
             bs.contributors = uint32_t(pool.size());
             pool.push_back(w.count);
             for (uint32_t k = 0; k < w.count; ++k) pool.push_back(frame.entryInstance[w.ids[k]]);
@@ -245,8 +308,12 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     }
     for (uint32_t e = 0; e < frame.entries.size(); ++e)
         if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL) {
-            instances_[frame.entryInstance[e]].seen = true;
-            instances_[frame.entryInstance[e]].worldFromObject = frame.entries[e].worldFromObject;
+            InstanceState& st = instances_[frame.entryInstance[e]];
+            st.seen = true;
+            st.poses.clear();
+            const gpu::ContributorList& list = frame.contributors[e];
+            for (uint32_t k = 1; k < list.count; ++k)
+                st.poses.emplace_back(frame.entryInstance[list.ids[k]], plan.poses[e].poses[k]);
         }
     if (plan.slotTable.empty()) plan.slotTable.push_back(0);
     plan.slotCount = std::max(1u, slotCount_);
@@ -282,12 +349,29 @@ void encodeBrickSlot(const std::vector<int>& texels, uint32_t* header, std::vect
                 }
             }
     if (pool.size() < gpu::BRICK_POOL_FIRST_WORD) pool.assign(gpu::BRICK_POOL_FIRST_WORD, 0u);
-    uint32_t offset = std::max<uint32_t>(pool[0], gpu::BRICK_POOL_FIRST_WORD);
-    pool.resize(offset);
     uint32_t blocks = 0;
+    for (uint32_t w = 0; w < 4; ++w) blocks += uint32_t(__builtin_popcount(mask[w]));
+    // As the update pass: in place when the slot owns enough blocks from an earlier frame,
+    // else appended after the words in use.
+    uint32_t capacity = header[gpu::BRICK_BLOCK_CAPACITY_WORD];
+    bool reuse = capacity > 0 && blocks <= capacity;
+    uint32_t offset = gpu::BRICK_POOL_FIRST_WORD;
+    if (reuse) {
+        offset = header[gpu::BRICK_POOL_OFFSET_WORD];
+        if (offset < gpu::BRICK_POOL_FIRST_WORD || size_t(offset) + size_t(capacity) * gpu::BRICK_BLOCK_WORDS > pool.size())
+            throw Error("encodeBrickSlot: the slot's blocks lie past the end of the brick pool");
+    } else if (blocks > 0) {
+        capacity = gpu::brickBlockCapacity(blocks);
+        offset = std::max<uint32_t>(pool[0], gpu::BRICK_POOL_FIRST_WORD);
+        pool.resize(size_t(offset) + size_t(capacity) * gpu::BRICK_BLOCK_WORDS, 0u);
+        pool[0] = uint32_t(pool.size());
+        pool[1] = uint32_t(pool.size());
+    } else {
+        capacity = 0;
+    }
+    uint32_t at = offset;
     for (uint32_t b = 0; b < gpu::BRICK_BLOCKS; ++b) {
         if (!((mask[b >> 5] >> (b & 31u)) & 1u)) continue;
-        ++blocks;
         glm::uvec3 lo(b % gpu::BRICK_BLOCKS_PER_AXIS, (b / gpu::BRICK_BLOCKS_PER_AXIS) % gpu::BRICK_BLOCKS_PER_AXIS,
                       b / (gpu::BRICK_BLOCKS_PER_AXIS * gpu::BRICK_BLOCKS_PER_AXIS));
         int t[8];
@@ -295,16 +379,14 @@ void encodeBrickSlot(const std::vector<int>& texels, uint32_t* header, std::vect
             glm::uvec3 c = 2u * lo + glm::uvec3(k & 1u, (k >> 1) & 1u, k >> 2);
             t[k] = texels[gpu::brickTexelIndex(0, c.x, c.y, c.z)];
         }
-        pool.push_back(gpu::brickPackTexels(t[0], t[1], t[2], t[3]));
-        pool.push_back(gpu::brickPackTexels(t[4], t[5], t[6], t[7]));
+        pool[at++] = gpu::brickPackTexels(t[0], t[1], t[2], t[3]);
+        pool[at++] = gpu::brickPackTexels(t[4], t[5], t[6], t[7]);
     }
-    pool[0] = uint32_t(pool.size());
-    pool[1] = uint32_t(pool.size());
     for (uint32_t k = 0; k < 4; ++k) header[k] = mask[k];
     header[gpu::BRICK_PREFIX_WORD] = gpu::brickPackPrefix(mask);
-    header[gpu::BRICK_POOL_OFFSET_WORD] = blocks == 0 ? gpu::BRICK_POOL_FIRST_WORD : offset;
+    header[gpu::BRICK_POOL_OFFSET_WORD] = offset;
     header[gpu::BRICK_BOX_WORD] = brickSurfaceBox(texels);
-    header[gpu::BRICK_BLOCK_COUNT_WORD] = blocks;
+    header[gpu::BRICK_BLOCK_CAPACITY_WORD] = capacity;
 }
 
 std::vector<int> decodeBrickSlot(const uint32_t* header, const std::vector<uint32_t>& pool) {
@@ -327,10 +409,22 @@ std::vector<int> decodeBrickSlot(const uint32_t* header, const std::vector<uint3
 
 void runBrickWorkCpu(const gpu::FrameConstants& fc, const BrickPlan& plan, CpuBrickData& data) {
     data.slots = plan.slotTable;
+    data.poses = plan.poses;
+    // Every contributor of a work item has its pose in the entry's list (brickContributorPoint
+    // finds it there).
+    for (const gpu::GpuBrickWork& w : plan.work)
+        for (uint32_t k = 1, j = 1; k < w.count; ++k) {
+            while (j + 1 < gpu::MAX_BLEND_CONTRIBUTORS && plan.poses.at(w.entry).ids[j] != w.ids[k]) ++j;
+            if (plan.poses.at(w.entry).ids[j] != w.ids[k]) throw Error("runBrickWorkCpu: a work item's contributor has no pose");
+        }
     data.words.resize(size_t(plan.slotCount) * gpu::BRICK_SLOT_WORDS, 0u);
     data.active.resize(plan.slotCount, 0u);
-    // As the renderer does: a frame that rewrites every slot in use starts the pool afresh.
-    if (plan.allRefreshed || data.pool.size() < gpu::BRICK_POOL_FIRST_WORD) data.pool.assign(gpu::BRICK_POOL_FIRST_WORD, 0u);
+    // As the renderer does: a frame that rewrites every slot in use starts the pool afresh, with
+    // every header cleared (no slot owns blocks of the old pool).
+    if (plan.allRefreshed || data.pool.size() < gpu::BRICK_POOL_FIRST_WORD) {
+        data.pool.assign(gpu::BRICK_POOL_FIRST_WORD, 0u);
+        std::fill(data.words.begin(), data.words.end(), 0u);
+    }
     std::vector<int> texels(gpu::BRICK_TEXELS);
     for (const gpu::GpuBrickWork& w : plan.work) {
         float invVoxel = 1.0f / gpu::fetchBrickObject(gpu::fetchInstance(w.entry).objectIndex).voxelSize;

@@ -8,9 +8,12 @@
 // only reached bricks get a slot of their own.
 //
 // Incremental update (default): a reached brick is refreshed when it got its slot this frame,
-// when its contributor set changed, when any of its contributors moved, or when the blend
-// parameters changed. Since its texels depend on nothing else, its values equal those a full
-// update would compute; a frame where nothing moved refreshes nothing.
+// when its contributor set changed, when any of its contributors moved relative to the
+// instance (its pose, brickPose, changed), or when the blend parameters changed. Its texels lie
+// in the instance's object space and the update reads the contributors through their poses
+// alone (shaders_glsl/shared/brick_update.h), so its values equal those a full update would
+// compute; a frame where nothing moved refreshes nothing, and neither does one where a group of
+// instances moves rigidly (on the bench grid, the instances of a column).
 // Full update (the thesis's scheme, for comparison): every brick of every instance has its own
 // slot and is refreshed every frame.
 // Selective scheme (FRAME_FLAG_BLEND_BRICKS, the default): only bricks where the blend can move
@@ -25,6 +28,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace meldrt {
@@ -32,9 +36,11 @@ namespace meldrt {
 struct BrickPlan {
     std::vector<uint32_t> slotTable;        // read through GpuInstance::brickSlotOffset
     std::vector<gpu::GpuBrickWork> work;    // refreshes of this frame (base slots included)
+    std::vector<gpu::GpuBrickPoses> poses;  // per entry: its contributors' poses (brickPose; BINDING_BRICK_POSES)
     uint32_t slotCount = 0;                 // slots the texel/active buffers must hold
     uint32_t bricksTotal = 0;               // bricks of all hybrid instances this frame
     uint32_t ownSlots = 0;                  // slots in use that are not base slots
+    uint32_t newSlots = 0;                  // refreshes into a slot allocated this frame (their blocks append)
     BlendRegionStats regionStats;           // selective frames: the region search of this plan
     bool compacted = false;                 // slots were renumbered from 0: all in use are refreshed
     bool allRefreshed = false;              // every slot the table names is refreshed this frame
@@ -70,7 +76,8 @@ private:
     };
     struct InstanceState {
         bool seen = false;
-        glm::mat4 worldFromObject{0.0f};
+        // Last frame's poses of its contributors (scene instance, pose), to tell which moved.
+        std::vector<std::pair<uint32_t, gpu::GpuBrickPose>> poses;
         std::vector<BrickState> bricks;
         std::vector<uint32_t> pool; // per brick with a slot: count, then that many scene instances
     };
@@ -91,6 +98,24 @@ private:
     float blendRadius_ = -1.0f;
 };
 
+// Where contributor's field lies relative to entry's (gpu::GpuBrickPose): computed in double from
+// the two entries' matrices, each element rounded to a multiple of kBrickPoseSnap, so that a
+// rigid pair keeps its bits when float rounding of its world transforms changes (a world
+// translation rounds to its ulp, about 5e-7 near 4 units). The snap moves a contributor's
+// point by at most 2^-17 (|p.x| + |p.y| + |p.z| + 1) of its object units (about 1.3e-3 voxel of a
+// 64^3 grid at the model cube's corners), under a tenth of the quantization's half step.
+constexpr double kBrickPoseSnap = 1.0 / 65536.0;
+gpu::GpuBrickPose brickPose(const gpu::GpuInstance& entry, const gpu::GpuInstance& contributor);
+
+// Entry e's GpuBrickPoses: its contributor list (frame.contributors, the entry first, with the
+// identity) and their poses; an empty record (ids BVH_INVALID_INDEX) for e past the entries.
+gpu::GpuBrickPoses entryBrickPoses(const FrameData& frame, uint32_t e);
+
+// Per brick of entry e's object, the list entries (bit k: frame.contributors[e].ids[k]; bit 0,
+// the entry, always) whose padded world boxes overlap the brick's world box: the contributors
+// that can reach it, as the scheduler gives the update and the region test.
+std::vector<uint8_t> entryBrickReaches(const BrickSetData& set, const FrameData& frame, uint32_t e);
+
 // The band (world units) within which the selective scheme keeps a brick whose blended field
 // may come: one quantization step of the slot's distances (BRICK_DISTANCE_RANGE /
 // BRICK_DISTANCE_STEPS voxels). A texel rounds to 0, where the trace can find a root, only
@@ -105,9 +130,11 @@ float brickRootBand(const gpu::GpuBrickObject& object, float scale);
 uint32_t brickSurfaceBox(const std::vector<int>& texels);
 
 // The slot header (BRICK_SLOT_WORDS words) and stored blocks of a brick's BRICK_TEXELS quantized
-// texels, as the update pass writes them (gpu_types.h): the blocks are appended to `pool` (its
-// word 0, the words in use, follows; pool must hold at least BRICK_POOL_FIRST_WORD words), and
-// header[BRICK_POOL_OFFSET_WORD] is where they start.
+// texels, as the update pass writes them (gpu_types.h): the blocks replace those the slot owns
+// (header, as it was: its offset and BRICK_BLOCK_CAPACITY_WORD) when there are enough of them,
+// and are appended to `pool` otherwise (its word 0, the words in use, follows; pool must hold at
+// least BRICK_POOL_FIRST_WORD words); header[BRICK_POOL_OFFSET_WORD] is where they start. A
+// cleared header (zeros) owns nothing.
 void encodeBrickSlot(const std::vector<int>& texels, uint32_t* header, std::vector<uint32_t>& pool);
 
 // A slot's texels as the trace can read them: the stored ones, and kBrickTexelNotStored for each

@@ -83,7 +83,7 @@ struct Renderer::Impl {
     Buffer blendBricks;
     std::vector<uint32_t> entryRecords; // what blendBricks holds: the entry records
     Buffer blendCells; // the regions' cell masks
-    Buffer brickObjects, bricks, brickNodes, brickIndices, brickSlots, brickWords, brickActive, brickWork;
+    Buffer brickObjects, bricks, brickNodes, brickIndices, brickSlots, brickWords, brickActive, brickWork, brickPoses;
     uint32_t brickSlotCapacity = 0;
     // The brick pool (gpu_types.h): the update pass allocates each refreshed slot's stored texel
     // blocks there. A frame that rewrites every slot in use starts it afresh; others append, and
@@ -92,11 +92,21 @@ struct Renderer::Impl {
     uint32_t brickPoolCapacity = 0;     // words
     uint32_t brickPoolUsed = 0;         // words in use after the last frame
     uint32_t brickPoolStart = 0;        // words in use before this frame's update
-    double brickPoolWordsPerWork = 64.0; // pool words a refreshed slot took, last frame (a guess before)
+    double brickPoolWordsPerWork = 80.0; // pool words a refreshed slot took, last frame that rewrote all (a guess before)
+    // Frames that keep some slots: pool words a refresh appended, last such frame. Most rewrite
+    // their blocks in place (gpu_types.h), so the guess before is small; a frame that runs out
+    // of pool is redone (renderFrameImpl).
+    double brickPoolWordsPerAppend = 8.0;
+    bool brickAppendFrame = false;  // this frame keeps some slots (its refreshes may append)
+    double brickPoolLastAppendWords = 0.0; // words the last such frame appended
+    uint32_t brickNewSlots = 0;            // this frame's refreshes into new slots
+    static constexpr double kPoolAppendFrames = 2.0; // appending frames a compacted pool has room for
+    bool brickClearHeaders = false; // this frame rewrites every slot: clear the headers first
     // Frames append (some slots keep their values) and the last compaction was forced by a full
-    // pool: pools are then sized with room for appends, half the words in use, so compactions
-    // cost at most twice the refreshes between them. Frames that rewrite every slot anyway (an
-    // animated grid) clear it, and their pools stay tight.
+    // pool: pools are then sized with room for kPoolAppendFrames frames of the last appending
+    // frame's appends, at most half the words in use, so compactions cost at most twice the
+    // refreshes between them. Frames that rewrite every slot anyway clear it, and their pools
+    // stay tight.
     bool brickPoolAppends = false;
     uint64_t brickPoolLimit = UINT64_MAX; // most words the budget and the largest buffer hold
     uint64_t brickSlotLimit = UINT64_MAX; // most slots the budget holds (set with the brick set)
@@ -150,6 +160,7 @@ struct Renderer::Impl {
         brickWords = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
         brickActive = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
         brickWork = makeStorageBuffer(ctx, std::vector<gpu::GpuBrickWork>(1), MemoryCategory::Other);
+        brickPoses = makeStorageBuffer(ctx, std::vector<gpu::GpuBrickPoses>(1), MemoryCategory::Other);
         brickPool = makeStorageBuffer(ctx, std::vector<uint32_t>(gpu::BRICK_POOL_FIRST_WORD, 0u), MemoryCategory::Other);
         blendRegions = makeStorageBuffer(ctx, std::vector<gpu::GpuBlendRegion>(1), MemoryCategory::Other);
         blendBricks = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
@@ -188,6 +199,7 @@ struct Renderer::Impl {
                                            : "the device-memory budget (" + formatBytes(budget) + ")";
         brickSlots.reset(); // the placeholders give way to buffers tagged as brick data
         brickWork.reset();
+        brickPoses.reset();
         brickObjects = makeStorageBuffer(ctx, brickSet->objects, MemoryCategory::BrickData);
         bricks = makeStorageBuffer(ctx, brickSet->bricks, MemoryCategory::BrickData);
         // Our brick BVH is the compute backend's traversal; rt has the brick BLASes instead.
@@ -231,7 +243,14 @@ struct Renderer::Impl {
             Buffer active(ctx, VkDeviceSize(capacity) * sizeof(uint32_t), usage, MemoryCategory::BrickData);
             ctx.submitAndWait([&](VkCommandBuffer cmd) {
                 vkCmdFillBuffer(cmd, active.handle(), 0, VK_WHOLE_SIZE, 0);
+                // New slots own no pool blocks (capacity 0): the update pass reads their headers.
+                vkCmdFillBuffer(cmd, words.handle(), 0, VK_WHOLE_SIZE, 0);
                 if (brickSlotCapacity > 0) {
+                    VkMemoryBarrier cleared{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+                    cleared.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+                    cleared.dstAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+                    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &cleared,
+                                         0, nullptr, 0, nullptr);
                     VkBufferCopy t{0, 0, VkDeviceSize(brickSlotCapacity) * gpu::BRICK_SLOT_WORDS * sizeof(uint32_t)};
                     vkCmdCopyBuffer(cmd, brickWords.handle(), words.handle(), 1, &t);
                     VkMemoryBarrier fill{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
@@ -248,6 +267,9 @@ struct Renderer::Impl {
             brickSlotCapacity = capacity;
         }
         refillStorageBuffer(ctx, brickSlots, plan.slotTable, MemoryCategory::BrickData);
+        brickClearHeaders = plan.allRefreshed;
+        brickAppendFrame = !plan.allRefreshed;
+        brickNewSlots = std::min<uint32_t>(plan.newSlots, uint32_t(plan.work.size()));
         preparePool(plan); // before the padding below
         // One workgroup per work item on a 2D grid (the x count is limited); the grid's tail
         // is padded with items of no contributors, which the update pass skips (a repeated item
@@ -259,13 +281,19 @@ struct Renderer::Impl {
         skip.count = 0;
         if (n > 0) plan.work.resize(size_t(brickWorkGroups[0]) * brickWorkGroups[1], skip);
         refillStorageBuffer(ctx, brickWork, plan.work, MemoryCategory::BrickData);
+        refillStorageBuffer(ctx, brickPoses, plan.poses, MemoryCategory::BrickData);
     }
 
     // Pool words this frame's refreshes are expected to take: the last frame's average per slot,
     // plus an eighth and a margin (a frame that takes more is redone, renderFrameImpl).
     uint64_t poolEstimate(const BrickPlan& plan) const {
         if (plan.work.empty()) return 0;
-        return uint64_t(std::ceil(double(plan.work.size()) * brickPoolWordsPerWork * 1.125)) + 1024;
+        if (plan.allRefreshed) return uint64_t(std::ceil(double(plan.work.size()) * brickPoolWordsPerWork * 1.125)) + 1024;
+        // A slot allocated this frame appends all its blocks; the others only when they outgrow
+        // theirs, which scatters more from frame to frame: a wider margin.
+        uint32_t fresh = std::min<uint32_t>(plan.newSlots, uint32_t(plan.work.size()));
+        return uint64_t(std::ceil(double(fresh) * brickPoolWordsPerWork * 1.125 +
+                                  double(plan.work.size() - fresh) * brickPoolWordsPerAppend * 1.5)) + 1024;
     }
 
     // Whether this frame's refreshes fit after the words in use (false: compact the pool).
@@ -280,7 +308,10 @@ struct Renderer::Impl {
         brickPoolStart = plan.allRefreshed ? gpu::BRICK_POOL_FIRST_WORD : std::max(brickPoolUsed, gpu::BRICK_POOL_FIRST_WORD);
         uint64_t estimate = poolEstimate(plan);
         uint64_t need = uint64_t(brickPoolStart) + estimate;
-        if (plan.allRefreshed && brickPoolAppends) need += estimate / 2;
+        // Room for the appends of the next frames, from the last appending frame's (at most half
+        // the rewrite: compactions then cost at most twice the refreshes between them).
+        if (plan.allRefreshed && brickPoolAppends)
+            need += std::min<uint64_t>(estimate / 2, uint64_t(kPoolAppendFrames * brickPoolLastAppendWords));
         bool grow = need > brickPoolCapacity;
         bool shrink = plan.allRefreshed && brickPoolCapacity > 2 * need + 65536;
         bool replace = grow || shrink || !brickPool || brickPoolCapacity == 0;
@@ -318,8 +349,21 @@ struct Renderer::Impl {
         }
         uint32_t head[2] = {0, 0};
         brickPool.download(head, sizeof(head));
-        if (head[0] >= brickPoolStart)
-            brickPoolWordsPerWork = std::max(1.0, double(head[0] - brickPoolStart) / double(work));
+        if (head[0] >= brickPoolStart) {
+            double perWork = std::max(1.0, double(head[0] - brickPoolStart) / double(work));
+            if (brickAppendFrame) {
+                // Per refresh of a slot that had blocks: the new slots' share taken out.
+                double others = double(head[0] - brickPoolStart) - double(brickNewSlots) * brickPoolWordsPerWork;
+                perWork = std::max(1.0, others / std::max(1.0, double(work - std::min(work, brickNewSlots))));
+                // Appends scatter from frame to frame (1-9 words a refresh on the animated
+                // bench grid): the estimate follows a rise at once and a fall slowly, since a
+                // frame that outgrows its pool is redone, which costs more than compacting.
+                brickPoolWordsPerAppend = std::max(perWork, 0.9 * brickPoolWordsPerAppend);
+                brickPoolLastAppendWords = double(head[0] - brickPoolStart);
+            } else {
+                brickPoolWordsPerWork = perWork;
+            }
+        }
         bool fits = head[0] <= brickPoolCapacity;
         brickPoolUsed = fits ? head[0] : brickPoolStart;
         return fits;
@@ -568,6 +612,7 @@ struct Renderer::Impl {
         buffers[gpu::BINDING_BRICK_NODES] = &brickNodes;
         buffers[gpu::BINDING_BRICK_INDICES] = &brickIndices;
         buffers[gpu::BINDING_BRICK_WORK] = &brickWork;
+        buffers[gpu::BINDING_BRICK_POSES] = &brickPoses;
         buffers[gpu::BINDING_BLEND_REGIONS] = &blendRegions;
         buffers[gpu::BINDING_BLEND_CELLS] = &blendCells;
         buffers[gpu::BINDING_BRICK_BOX_JOBS] = &brickBoxJobs;
@@ -603,6 +648,14 @@ struct Renderer::Impl {
 
     // The Hybrid-B update pass, then a barrier so the box pass and the trace read the new texels.
     void updateBricks(VkCommandBuffer cmd, const gpu::FrameConstants& fc, VkShaderStageFlags stages) {
+        if (brickClearHeaders) { // the pool starts afresh: no slot owns blocks of the old one
+            vkCmdFillBuffer(cmd, brickWords.handle(), 0, VK_WHOLE_SIZE, 0);
+            VkMemoryBarrier cleared{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+            cleared.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+            cleared.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
+            vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &cleared, 0,
+                                 nullptr, 0, nullptr);
+        }
         vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, brickUpdatePipeline.get());
         vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipelineLayout.get(), 0, 1, &set, 0, nullptr);
         vkCmdPushConstants(cmd, pipelineLayout.get(), stages, 0, sizeof(fc), &fc);
@@ -831,6 +884,8 @@ BrickSnapshot Renderer::brickSnapshot() const {
     m.brickActive.download(out.active.data(), out.active.size() * sizeof(uint32_t));
     out.pool.resize(m.brickPoolCapacity);
     if (!out.pool.empty()) m.brickPool.download(out.pool.data(), out.pool.size() * sizeof(uint32_t));
+    out.poses.resize(m.brickPoses.size() / sizeof(gpu::GpuBrickPoses));
+    m.brickPoses.download(out.poses.data(), out.poses.size() * sizeof(gpu::GpuBrickPoses));
     if (m.rt && !m.lastBoxJobs.empty()) {
         out.boxJobs = m.lastBoxJobs;
         out.boxAabbs.resize(size_t(m.lastBoxJobs[0]) * 6);
@@ -841,6 +896,7 @@ BrickSnapshot Renderer::brickSnapshot() const {
 
 void Renderer::setBrickPoolEstimate(double wordsPerRefresh) {
     impl_->brickPoolWordsPerWork = std::max(1.0, wordsPerRefresh);
+    impl_->brickPoolWordsPerAppend = std::max(1.0, wordsPerRefresh);
 }
 
 const MemoryStats& Renderer::memory() const { return impl_->ctx.memoryStats(); }

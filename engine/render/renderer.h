@@ -45,6 +45,7 @@ struct BrickSnapshot {
     std::vector<uint32_t> words;       // every slot's header (gpu_types.h)
     std::vector<uint32_t> active;      // every slot's active word
     std::vector<uint32_t> pool;        // the brick pool: [words in use, size], then the stored texel blocks
+    std::vector<gpu::GpuBrickPoses> poses; // the last frame's poses, per entry (brick_update.h)
     // rt, selective scheme: the last box pass's jobs ([count, (entry, brick within its object)
     // per job]) and the AABBs it wrote (6 floats a job); empty when no frame rebuilt a BLAS.
     std::vector<uint32_t> boxJobs;
@@ -79,7 +80,7 @@ public:
     const std::vector<uint32_t>& lastRegionCells() const; // their cell masks
     BrickSnapshot brickSnapshot() const;
     // Hybrid-B: the pool words per refreshed slot that the next frame's pool size assumes (the
-    // last frame's figure, 64 before the first). For tests of the pool's overflow path.
+    // last frame's figure, 80 before the first). For tests of the pool's overflow path.
     void setBrickPoolEstimate(double wordsPerRefresh);
     // Live GPU memory of this renderer's context by category (one renderer per context gives
     // that renderer's figures).

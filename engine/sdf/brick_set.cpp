@@ -3,6 +3,7 @@
 #include "core/error.h"
 #include "sdf/cpu_sdf_data.h"
 #include "shared/brick_layout.h"
+#include "shared/brick_update.h"
 
 #include <algorithm>
 #include <cmath>
@@ -179,4 +180,12 @@ uint fetchBrickPoolWord(uint i) { return at(boundBricks().pool, i, "brick pool w
 BvhNode fetchBrickNode(uint i) { return at(boundBricks().set->nodes, i, "brick node"); }
 uint fetchBrickIndex(uint i) { return at(boundBricks().set->indices, i, "brick index"); }
 uint fetchBlendBrick(uint i) { return at(boundBricks().records, i, "entry record"); }
+uint fetchBrickPoseId(uint entry, uint k) {
+    if (k >= MAX_BLEND_CONTRIBUTORS) throw Error("brick pose " + std::to_string(k) + " of an entry's list is out of range");
+    return at(boundBricks().poses, entry, "brick poses").ids[k];
+}
+GpuBrickPose fetchBrickPose(uint entry, uint k) {
+    if (k >= MAX_BLEND_CONTRIBUTORS) throw Error("brick pose " + std::to_string(k) + " of an entry's list is out of range");
+    return at(boundBricks().poses, entry, "brick poses").poses[k];
+}
 } // namespace meldrt::gpu

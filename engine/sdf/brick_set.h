@@ -51,6 +51,7 @@ struct CpuBrickData {
     std::vector<uint32_t> active;    // per slot
     std::vector<uint32_t> pool;      // the brick pool: [words in use, size], then the stored texel blocks
     std::vector<uint32_t> records;   // entry records (proximity.h), where C++ reads them as a backend does
+    std::vector<gpu::GpuBrickPoses> poses; // per entry: its contributors' poses (brick_update.h)
 
     class Bind {
     public:

@@ -1,8 +1,9 @@
 #version 460
 // Hybrid-B update pass: one workgroup per (instance, brick) work item, one thread per texel.
-// Each thread evaluates the blended distance at its texel as an 8-bit voxel distance
-// (brick_layout.h). The group finds the voxels whose corners straddle zero, allocates pool words
-// for the texel blocks that hold their corners (gpu_types.h) and writes those blocks and the
+// Each thread evaluates the blended distance at its texel (brick_update.h: from the poses of the
+// contributors relative to the entry) as an 8-bit voxel distance (brick_layout.h). The group finds the voxels whose corners straddle zero, allocates pool words
+// for the texel blocks that hold their corners (gpu_types.h: in place when the slot owns enough
+// from an earlier frame) and writes those blocks and the
 // slot's header: the block mask, the box of those voxels (the trace walks no voxel outside it),
 // and whether the brick's texels hold both signs (its active bit) and how many contributors it
 // blends. A slot whose blocks do not fit in the pool is written as holding no root, and the
@@ -11,7 +12,9 @@
 #extension GL_EXT_scalar_block_layout : require
 #extension GL_GOOGLE_include_directive : require
 
+#define MELDRT_BRICK_UPDATE_PASS
 #include "resources.glsl"
+#include "brick_update.h"
 
 layout(local_size_x = 10, local_size_y = 10, local_size_z = 10) in;
 
@@ -71,12 +74,20 @@ void main() {
     uvec4 mask = uvec4(s_blocks[0], s_blocks[1], s_blocks[2], s_blocks[3]);
     uint words = BRICK_BLOCK_WORDS * uint(bitCount(mask.x) + bitCount(mask.y) + bitCount(mask.z) + bitCount(mask.w));
     if (tid == 0u) {
-        uint offset = words == 0u ? BRICK_POOL_FIRST_WORD : atomicAdd(brickPool[0], words);
+        uint base = work.slot * BRICK_SLOT_WORDS;
+        // The slot's blocks from an earlier frame take this refresh's if there are enough of them
+        // (gpu_types.h; encodeBrickSlot does the same).
+        uint blocks = words / BRICK_BLOCK_WORDS;
+        uint capacity = brickWords[base + BRICK_BLOCK_CAPACITY_WORD];
+        bool reuse = capacity > 0u && blocks <= capacity;
+        if (!reuse) capacity = brickBlockCapacity(blocks);
+        uint taken = BRICK_BLOCK_WORDS * capacity;
+        uint offset = reuse ? brickWords[base + BRICK_POOL_OFFSET_WORD]
+                            : (words == 0u ? BRICK_POOL_FIRST_WORD : atomicAdd(brickPool[0], taken));
         uint size = brickPool[1];
-        bool fits = words == 0u || (offset <= size && words <= size - offset);
+        bool fits = reuse || words == 0u || (offset <= size && taken <= size - offset);
         s_offset = offset;
         s_fits = fits ? 1u : 0u;
-        uint base = work.slot * BRICK_SLOT_WORDS;
         uvec4 stored = fits ? mask : uvec4(0u);
         for (uint k = 0u; k < 4u; ++k) brickWords[base + k] = stored[k];
         brickWords[base + BRICK_PREFIX_WORD] = brickPackPrefix(stored);
@@ -84,7 +95,7 @@ void main() {
         bool empty = !fits || s_boxLo[0] > s_boxHi[0];
         brickWords[base + BRICK_BOX_WORD] =
             empty ? BRICK_BOX_EMPTY : brickPackBox(uvec3(s_boxLo[0], s_boxLo[1], s_boxLo[2]), uvec3(s_boxHi[0], s_boxHi[1], s_boxHi[2]));
-        brickWords[base + BRICK_BLOCK_COUNT_WORD] = fits ? words / BRICK_BLOCK_WORDS : 0u;
+        brickWords[base + BRICK_BLOCK_CAPACITY_WORD] = fits ? capacity : 0u;
         uint activeWord = (s_anyNegative != 0u && s_anyNonNegative != 0u) ? BRICK_ACTIVE_BIT : 0u;
         brickActive[work.slot] = activeWord | (work.count << BRICK_CONTRIBUTOR_SHIFT);
     }

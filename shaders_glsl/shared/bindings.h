@@ -43,8 +43,12 @@ SHARED_CONST uint BINDING_BRICK_BOX_JOBS = 26; // rt, selective Hybrid-B: [count
 SHARED_CONST uint BINDING_BRICK_AABBS = 27;    // ... and its output: one VkAabbPositionsKHR (6 floats) per job
 #endif
 SHARED_CONST uint BINDING_BRICK_POOL = 28;     // uint: the stored texel blocks of every slot (gpu_types.h)
+// Seen only by C++ and the update pass, for the same reason.
+#if defined(__cplusplus) || defined(MELDRT_BRICK_UPDATE_PASS)
+SHARED_CONST uint BINDING_BRICK_POSES = 29;    // GpuBrickPoses per entry: its contributors' poses (brick_update.h)
+#endif
 #ifdef __cplusplus
-SHARED_CONST uint BINDING_COUNT = 29;
+SHARED_CONST uint BINDING_COUNT = 30;
 #endif
 
 // Far end of every primary and shadow ray (finite: both backends treat it the same way).

@@ -104,19 +104,13 @@ SHARED_INLINE uvec3 brickTexelLocal(uint i) {
                  i / (BRICK_TEXELS_PER_AXIS * BRICK_TEXELS_PER_AXIS));
 }
 
-// Blended distance (object units of the work item's instance) of the work item's contributors at
-// texel `local` of its brick. Distances only: a normal per contributor would cost several times
-// more.
-SHARED_INLINE float brickUpdateDistance(IN(FrameConstants) fc, IN(GpuBrickWork) work, IN(uvec3) local) {
-    GpuInstance inst = fetchInstance(work.entry);
-    GpuBrickObject bo = fetchBrickObject(inst.objectIndex);
-    GpuBrick b = fetchBrick(work.brick);
-    vec3 pWorld = vec3(inst.worldFromObject * vec4(brickTexelPoint(bo, b, local), 1.0f));
-    ContributorList list;
-    for (uint k = 0u; k < MAX_BLEND_CONTRIBUTORS; ++k) list.ids[k] = k < work.count ? work.ids[k] : work.entry;
-    list.count = work.count;
-    list.overflow = 0u;
-    return evalBlendedDistance(pWorld, list, fc.blendOperator, fc.blendRadius, false) / max(inst.scale, 1e-12f);
+// The blocks a slot that must append gets room for, for `blocks` stored ones: a sixteenth more
+// and one, so that the next refreshes of a surface that moves a little rewrite them in place
+// (gpu_types.h). On the animated bench grid, with room for exactly the stored blocks, refreshes
+// appended 21-26 pool words each (about a third of them outgrew their blocks); with this room
+// 7-12, and with an eighth more 5-9, for more pool words in every slot.
+SHARED_INLINE uint brickBlockCapacity(uint blocks) {
+    return blocks == 0u ? 0u : min(blocks + (blocks >> 4u) + 1u, BRICK_BLOCKS);
 }
 
 // Block (gpu_types.h) of texel t (0..9 per axis).

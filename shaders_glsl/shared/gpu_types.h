@@ -116,10 +116,14 @@ SHARED_CONST uint BRICK_TEXELS = 1000u;
 // BRICK_SLOT_WORDS words (brick_layout.h): a 125-bit mask of the stored blocks (words 0-3), the
 // number of stored blocks before each mask word (BRICK_PREFIX_WORD, a byte each), the first word
 // of its blocks in the brick pool (BRICK_POOL_OFFSET_WORD), the box of the voxels that can hold a
-// root (BRICK_BOX_WORD) and the number of stored blocks (BRICK_BLOCK_COUNT_WORD). The blocks lie
-// in the pool (BINDING_BRICK_POOL), BRICK_BLOCK_WORDS words each in mask order, texel (x, y, z)
-// of a block in byte (x & 1) | (y & 1) << 1 | (z & 1) << 2. The update pass allocates them there
-// (brick_update.comp): pool word 0 counts the words in use, word 1 is the pool's size in words.
+// root (BRICK_BOX_WORD) and the blocks the slot owns at that offset (BRICK_BLOCK_CAPACITY_WORD, at
+// least the stored ones). The blocks lie in the pool (BINDING_BRICK_POOL), BRICK_BLOCK_WORDS
+// words each in mask order, texel (x, y, z) of a block in byte (x & 1) | (y & 1) << 1 |
+// (z & 1) << 2. The update pass allocates them there (brick_update.comp): pool word 0 counts the
+// words in use, word 1 is the pool's size in words. A refresh whose blocks fit the slot's
+// capacity rewrites them in place; only a slot that needs more appends (and keeps the new
+// capacity), so frames that refresh some slots leave few blocks behind. A frame that rewrites
+// every slot starts the pool afresh, its headers cleared first (capacity 0).
 // Normals are not stored: the trace takes the geometric normal from the trilinear gradient of the
 // hit voxel's corners and shades with the blended field's own normal there (brick_trace.h).
 // Distances are clamped to +-BRICK_DISTANCE_RANGE voxels, in steps of 1/31.75 voxel. Only the
@@ -132,7 +136,7 @@ SHARED_CONST uint BRICK_BLOCK_WORDS = 2u;
 SHARED_CONST uint BRICK_PREFIX_WORD = 4u;
 SHARED_CONST uint BRICK_POOL_OFFSET_WORD = 5u;
 SHARED_CONST uint BRICK_BOX_WORD = 6u; // brickPackBox of the voxels that can hold a root
-SHARED_CONST uint BRICK_BLOCK_COUNT_WORD = 7u;
+SHARED_CONST uint BRICK_BLOCK_CAPACITY_WORD = 7u;
 SHARED_CONST uint BRICK_SLOT_WORDS = 8u;
 SHARED_CONST uint BRICK_POOL_FIRST_WORD = 2u; // pool words 0 and 1: words in use, size
 // The most pool words one slot takes (every block stored).
@@ -172,6 +176,28 @@ struct GpuBrickWork {
     uint count;  // contributors in ids
     uint ids[BRICK_MAX_CONTRIBUTORS];
 };
+
+// Seen only by C++ and the update pass (compute/brick_update.comp), so the other shaders'
+// SPIR-V does not change (see bindings.h).
+#if defined(__cplusplus) || defined(MELDRT_BRICK_UPDATE_PASS)
+// Where a contributor's field lies relative to a Hybrid-B entry (brick_update.h): its object
+// point q = c0 p.x + c1 p.y + c2 p.z + c3 from the entry's object point p, and its object
+// distances in the entry's object units times distanceScale. Per frame, per (entry, contributor)
+// pair, snapped so that a pair that moves rigidly keeps the same bits (brickPose, CPU).
+struct GpuBrickPose {
+    vec3 c0;
+    vec3 c1;
+    vec3 c2;
+    vec3 c3;
+    float distanceScale;
+};
+
+// Per entry: its contributor list (the entry first) and each contributor's pose.
+struct GpuBrickPoses {
+    uint ids[MAX_BLEND_CONTRIBUTORS]; // entry ids; BVH_INVALID_INDEX past the list
+    GpuBrickPose poses[MAX_BLEND_CONTRIBUTORS];
+};
+#endif
 
 // A part of world space where blending can change the surface of one hybrid instance (built per
 // frame by engine/frame/blend_regions.cpp; see blend_regions.h). Outside every region of an
@@ -246,6 +272,8 @@ static_assert(sizeof(meldrt::gpu::GpuSdfObject) == 32);
 static_assert(sizeof(meldrt::gpu::GpuBrickObject) == 48 && offsetof(meldrt::gpu::GpuBrickObject, dims) == 16);
 static_assert(sizeof(meldrt::gpu::GpuBrick) == 32 && offsetof(meldrt::gpu::GpuBrick, hi) == 16);
 static_assert(sizeof(meldrt::gpu::GpuBrickWork) == 48);
+static_assert(sizeof(meldrt::gpu::GpuBrickPose) == 52);
+static_assert(sizeof(meldrt::gpu::GpuBrickPoses) == 32 + 8 * 52);
 static_assert(sizeof(meldrt::gpu::GpuBox) == 32 && offsetof(meldrt::gpu::GpuBox, hi) == 16);
 static_assert(offsetof(meldrt::gpu::FrameConstants, blendRadius) == 108);
 static_assert(meldrt::gpu::MAX_BLEND_CONTRIBUTORS <= 8); // GpuBlendRegion's cell masks are bytes

@@ -80,6 +80,11 @@ uint fetchBrickActive(uint i) { return brickActive[i]; }
 uint fetchBrickPoolWord(uint i) { return brickPool[i]; }
 BvhNode fetchBrickNode(uint i) { return brickNodes[i]; }
 uint fetchBrickIndex(uint i) { return brickIndices[i]; }
+#ifdef MELDRT_BRICK_UPDATE_PASS
+layout(set = 0, binding = BINDING_BRICK_POSES, scalar) readonly buffer BrickPoseBuffer { GpuBrickPoses brickPoses[]; };
+uint fetchBrickPoseId(uint entry, uint k) { return brickPoses[entry].ids[k]; }
+GpuBrickPose fetchBrickPose(uint entry, uint k) { return brickPoses[entry].poses[k]; }
+#endif
 
 #include "bvh_traversal.h"
 

@@ -71,7 +71,7 @@ TEST_CASE("the GPU brick update equals the C++ update on every stored distance",
         REQUIRE(gpuState.slots.size() >= plan.slotTable.size());
         for (size_t i = 0; i < plan.slotTable.size(); ++i) REQUIRE(gpuState.slots[i] == plan.slotTable[i]);
         int worstValue = 0;
-        uint32_t activeMismatch = 0, boxMismatch = 0, nearZero = 0, checkedSlots = 0, storedTexels = 0;
+        uint32_t activeMismatch = 0, boxMismatch = 0, nearZero = 0, checkedSlots = 0, storedTexels = 0, capacityShort = 0;
         std::vector<bool> seen(plan.slotCount, false);
         uint32_t noSlot = 0; // selective: bricks outside the blend regions
         for (uint32_t slot : plan.slotTable) {
@@ -95,9 +95,17 @@ TEST_CASE("the GPU brick update equals the C++ update on every stored distance",
             // So may the surface box and the stored blocks, which the same values decide.
             const uint32_t* hg = &gpuState.words[size_t(slot) * gpu::BRICK_SLOT_WORDS];
             const uint32_t* hc = &cpu.words[size_t(slot) * gpu::BRICK_SLOT_WORDS];
+            // Where the blocks lie and how many the slot owns there follow the pool's history
+            // (the renderer compacts a full pool; the C++ one grows as it needs): not compared,
+            // but each must own at least the blocks it stores.
             bool sameHeader = diff.storedInOneOnly == 0;
             for (uint32_t w = 0; w < gpu::BRICK_SLOT_WORDS; ++w)
-                if (w != gpu::BRICK_POOL_OFFSET_WORD) sameHeader = sameHeader && hg[w] == hc[w];
+                if (w != gpu::BRICK_POOL_OFFSET_WORD && w != gpu::BRICK_BLOCK_CAPACITY_WORD) sameHeader = sameHeader && hg[w] == hc[w];
+            for (const uint32_t* h : {hg, hc}) {
+                uint32_t stored = 0;
+                for (uint32_t w = 0; w < 4; ++w) stored += uint32_t(__builtin_popcount(h[w]));
+                if (h[gpu::BRICK_BLOCK_CAPACITY_WORD] < stored) ++capacityShort;
+            }
             if (!sameHeader) ++(ambiguous ? nearZero : boxMismatch);
         }
         INFO(toString(backend) << " " << toString(mode) << " " << toString(scheme) << ": " << checkedSlots
@@ -110,6 +118,7 @@ TEST_CASE("the GPU brick update equals the C++ update on every stored distance",
         CHECK(activeMismatch == 0);
         CHECK(boxMismatch == 0);
         CHECK(nearZero <= 4);
+        CHECK(capacityShort == 0);
     }
 }
 
@@ -253,7 +262,8 @@ TEST_CASE("brick storage is accounted as brick data and recalculated SDF", "[gpu
         CHECK(renderer.lastStats().brickPoolWords == s.pool[0]);
         CHECK(s.words.size() == s.active.size() * gpu::BRICK_SLOT_WORDS);
         uint64_t brickData = s.active.size() * 4 + s.slots.size() * 4 + s.set->objects.size() * sizeof(gpu::GpuBrickObject) +
-                             s.set->bricks.size() * sizeof(gpu::GpuBrick) + sizeof(gpu::GpuBrickWork);
+                             s.set->bricks.size() * sizeof(gpu::GpuBrick) + sizeof(gpu::GpuBrickWork) +
+                             s.poses.size() * sizeof(gpu::GpuBrickPoses);
         INFO(toString(backend) << ": brick data " << bytes(MemoryCategory::BrickData) << " B, at least " << brickData);
         CHECK(bytes(MemoryCategory::BrickData) >= brickData);
         // Plus the work list, sized for the largest frame so far.

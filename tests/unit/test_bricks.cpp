@@ -9,6 +9,7 @@
 #include "sdf/cpu_sdf_data.h"
 #include "sdf/sdf_cache.h"
 #include "shared/brick_layout.h"
+#include "shared/brick_update.h"
 
 #include <stdexcept>
 
@@ -34,6 +35,7 @@ bool backendHybridTriangle(const Ray&, float, float, TriangleHit&) {
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <iostream>
 #include <random>
 #include <set>
 
@@ -257,20 +259,128 @@ TEST_CASE("incremental brick updates equal a full update after animated frames",
     uint32_t activeMismatch = 0;
     for (const auto& [key, f] : full.values) {
         const BrickValues& inc = incremental.values.at(key);
-        // Base slots reach the value through another instance's transform, a few ulps apart:
-        // at most one 8-bit step.
+        // The update reads only the object point and the poses: a base slot (the own field, its
+        // pose the identity) is the same for every instance, and a kept value is the refresh's.
         for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i) worst = std::max(worst, std::abs(f.texels[i] - inc.texels[i]));
         if (f.active != inc.active && activeMismatch < 5)
             UNSCOPED_INFO("instance " << key.first << " brick " << key.second << " active " << f.active << " vs " << inc.active);
         activeMismatch += f.active != inc.active;
     }
     INFO("worst difference in 8-bit steps " << worst);
-    CHECK(worst <= 1);
+    CHECK(worst == 0);
     CHECK(activeMismatch == 0);
     // Full refreshes every brick every frame; incremental far fewer, and none on the repeated time.
     for (size_t f = 0; f < times.size(); ++f) CHECK(incremental.refreshed[f] <= full.refreshed[f]);
     CHECK(incremental.refreshed[2] == 0);
     CHECK(incremental.refreshed[1] < full.refreshed[1]);
+}
+
+TEST_CASE("a group of instances that moves rigidly refreshes almost no brick, and keeps exact values", "[bricks]") {
+    // Every instance of the default scene (rotated, scaled, grids and primitives) swings with
+    // one oscillation: nothing moves relative to anything else, so the bricks' inputs, the poses
+    // (brickPose), keep their bits, except where float rounding of a world translation crosses
+    // a snap step (kBrickPoseSnap; rare).
+    Scene scene = loadTestScene("scenes/default.json");
+    for (Instance& inst : scene.instances) {
+        inst.animation.type = Animation::Type::Oscillate;
+        inst.animation.axis = glm::normalize(glm::vec3(1.0f, 0.2f, 0.3f));
+        inst.animation.amplitude = 0.4f;
+        inst.animation.periodS = 2.0f;
+        inst.animation.phase = 0.0f;
+    }
+    SdfSceneData fields = coarseFields(scene);
+    BrickSetData set = buildBrickSet(scene, fields.objects, fields.gridValues);
+    std::vector<float> times{0.0f, 0.3f, 0.7f};
+    FrameRun full = runFrames(scene, fields, set, BrickUpdate::Full, times);
+    FrameRun incremental = runFrames(scene, fields, set, BrickUpdate::Incremental, times);
+    INFO("refreshed per frame: " << incremental.refreshed[0] << ", " << incremental.refreshed[1] << ", "
+                                 << incremental.refreshed[2] << " (full: " << full.refreshed[0] << ")");
+    // Before poses, every reached brick was refreshed whenever its instance moved.
+    CHECK(incremental.refreshed[0] > 100);
+    CHECK(incremental.refreshed[1] * 10 <= incremental.refreshed[0]);
+    CHECK(incremental.refreshed[2] * 10 <= incremental.refreshed[0]);
+    // The values kept are those a refresh computes, bit for bit: the update reads the poses alone.
+    REQUIRE(full.values.size() == incremental.values.size());
+    int worst = 0;
+    for (const auto& [key, f] : full.values) {
+        const BrickValues& inc = incremental.values.at(key);
+        for (uint32_t i = 0; i < gpu::BRICK_TEXELS; ++i) worst = std::max(worst, std::abs(f.texels[i] - inc.texels[i]));
+        REQUIRE(f.active == inc.active);
+    }
+    CHECK(worst == 0);
+}
+
+TEST_CASE("the brick update through poses is the blended field of the world, in the entry's units", "[bricks]") {
+    // Random pairs and triples of rotated, scaled instances (a grid and primitives), both
+    // operators: brickUpdateDistance (poses) against evalBlendedDistance (world) divided by the
+    // entry's scale, at every texel of a few bricks per entry.
+    Scene base = loadTestScene("scenes/default.json");
+    SdfSceneData fields = coarseFields(base);
+    BrickSetData set = buildBrickSet(base, fields.objects, fields.gridValues);
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    uint64_t texels = 0;
+    float worst = 0.0f;
+    for (int trial = 0; trial < 12; ++trial) {
+        Scene scene = base;
+        for (Instance& inst : scene.instances) {
+            inst.rotationDeg = glm::vec3(180.0f * u(rng), 180.0f * u(rng), 180.0f * u(rng));
+            inst.scale = std::exp2(0.6f * u(rng));
+            inst.position = 0.35f * glm::vec3(u(rng), u(rng), u(rng));
+            inst.animation = {};
+        }
+        scene.blend.op = trial % 2 ? BlendOperator::Lse : BlendOperator::Quadratic;
+        BrickScheduler scheduler(set);
+        CpuBrickData data;
+        data.set = &set;
+        FrameDesc desc{64, 36, 0.0f, PipelineKind::HybridB};
+        desc.scheme = HybridScheme::Thesis;
+        FrameData frame;
+        BrickPlan plan = test::runCpuBrickFrame(scene, fields, set, scheduler, data, desc, &frame);
+        CpuTraceScene trace = CpuTraceScene::fromBuffers(buildGeometryBuffers(scene.meshes), frame.entries, frame.entryBvh);
+        CpuSdfData sdf{fields.gridValues, fields.objects, frame.proximity, frame.entryBounds};
+        CpuTraceScene::Bind bt(trace);
+        CpuSdfData::Bind bs(sdf);
+        CpuBrickData::Bind bb(data);
+        uint32_t checkedItems = 0;
+        for (const gpu::GpuBrickWork& w : plan.work) {
+            if (w.count < 2 || (checkedItems++ % 7) != 0) continue;
+            const gpu::GpuInstance& inst = frame.entries[w.entry];
+            const gpu::GpuBrickObject& bo = set.objects[inst.objectIndex];
+            const gpu::GpuBrick& b = set.bricks[w.brick];
+            gpu::ContributorList list{};
+            for (uint32_t k = 0; k < gpu::MAX_BLEND_CONTRIBUTORS; ++k) list.ids[k] = k < w.count ? w.ids[k] : w.entry;
+            list.count = w.count;
+            for (uint32_t i = 0; i < gpu::BRICK_TEXELS; i += 3) {
+                glm::uvec3 local = gpu::brickTexelLocal(i);
+                glm::vec3 pWorld = glm::vec3(inst.worldFromObject * glm::vec4(gpu::brickTexelPoint(bo, b, local), 1.0f));
+                float world = gpu::evalBlendedDistance(pWorld, list, frame.constants.blendOperator, frame.constants.blendRadius, false) / inst.scale;
+                float posed = gpu::brickUpdateDistance(frame.constants, w, local);
+                // Only what the texels keep matters: distances within the clamp, in voxels.
+                if (std::abs(world) > gpu::BRICK_DISTANCE_RANGE * bo.voxelSize) continue;
+                // A grid's field jumps where its sample span ends (sampleGrid: trilinear inside,
+                // the cube bound outside, equal only for exact distances), and the lattice's
+                // texels lie on that boundary: the world round trip puts a point on either side.
+                bool onSpanEdge = false;
+                for (uint32_t k = 0; k < w.count; ++k) {
+                    const gpu::GpuInstance& c = frame.entries[w.ids[k]];
+                    const gpu::GpuSdfObject& obj = fields.objects[c.objectIndex];
+                    if (obj.kind != gpu::SDF_KIND_GRID) continue;
+                    float edge = 0.5f - 0.5f / float(obj.coarseResolution);
+                    glm::vec3 q = glm::abs(gpu::instanceObjectPoint(c, pWorld));
+                    onSpanEdge = onSpanEdge || glm::any(glm::lessThan(glm::abs(q - glm::vec3(edge)), glm::vec3(1e-4f)));
+                }
+                if (onSpanEdge) continue;
+                worst = std::max(worst, std::abs(world - posed) / bo.voxelSize);
+                ++texels;
+            }
+        }
+    }
+    INFO(texels << " texels, worst difference " << worst << " voxels");
+    CHECK(texels > 20000);
+    // The snap (kBrickPoseSnap) moves a contributor's point by about 1e-3 voxel at most; the rest is
+    // float rounding. A quantization step is 1 / 31.75 voxel.
+    CHECK(worst < 3e-3f);
 }
 
 TEST_CASE("a static frame refreshes no brick; moving one instance refreshes only bricks it reaches", "[bricks]") {
@@ -619,7 +729,7 @@ TEST_CASE("a sparse slot stores exactly the blocks of the corners of voxels that
             storedTexels += want;
         }
         for (bool n : needed) blocks += n;
-        REQUIRE(header[gpu::BRICK_BLOCK_COUNT_WORD] == blocks);
+        REQUIRE(header[gpu::BRICK_BLOCK_CAPACITY_WORD] >= blocks); // blocks it owns, at least the stored ones
         emptySlots += blocks == 0;
     }
     INFO(fields << " fields: " << storedTexels << " texels stored of " << uint64_t(fields) * gpu::BRICK_TEXELS << ", "
