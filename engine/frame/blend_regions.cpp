@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <exception>
 #include <limits>
 #include <numeric>
@@ -513,10 +514,12 @@ void BlendRegionFinder::findEntry(const FrameData& frame, uint32_t e, const gpu:
     s.cpuMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
 }
 
-void BlendRegionFinder::findBricks(const FrameData& frame, uint32_t e, const gpu::ContributorList& list, float band,
-                                   const std::vector<Aabb>& brickBoxes, uint32_t levels, BlendRegionStats& s,
+void BlendRegionFinder::findBricks(const FrameData& frame, uint32_t e, const gpu::ContributorList& list,
+                                   const gpu::GpuBrickPoses& poses, float band, const std::vector<Aabb>& brickBoxes,
+                                   const std::vector<uint8_t>& reach, uint32_t levels, BlendRegionStats& s,
                                    std::vector<uint8_t>& keep, std::vector<uint8_t>& masks) const {
-    if (keep.size() != brickBoxes.size()) throw Error("blend regions: brick candidates do not match the bricks");
+    if (keep.size() != brickBoxes.size() || reach.size() != brickBoxes.size())
+        throw Error("blend regions: brick candidates do not match the bricks");
     if (levels > kMaxDepth) throw Error("blend regions: brick levels " + std::to_string(levels) + " above " +
                                         std::to_string(kMaxDepth));
     masks.assign(brickBoxes.size(), uint8_t(0xFF));
@@ -526,43 +529,90 @@ void BlendRegionFinder::findBricks(const FrameData& frame, uint32_t e, const gpu
     }
     auto start = std::chrono::steady_clock::now();
     ++s.entriesBlending;
-    EntryInputs in = inputsOf(frame, e, list, band, levels);
+    const gpu::GpuInstance& inst = frame.entries[e];
+    // The entry's object space and units: its own field as it is, the others through their
+    // poses, distances, radius and band divided by its scale (as brickUpdateDistance).
+    float scale = std::max(inst.scale, 1e-12f);
+    float radius = frame.constants.blendRadius / scale, entryBand = band / scale;
+    std::vector<uint32_t> ids(list.ids, list.ids + list.count), objects;
+    std::vector<gpu::GpuBrickPose> listPoses(poses.poses, poses.poses + list.count);
+    for (uint32_t k = 0; k < list.count; ++k) {
+        if (poses.ids[k] != list.ids[k]) throw Error("blend regions: the brick poses do not follow the contributor list");
+        objects.push_back(frame.entries[list.ids[k]].objectIndex);
+    }
     if (e >= cache_.size()) cache_.resize(frame.entries.size());
     EntryResult& result = cache_[e];
-    if (!(result.bricksValid && result.inputs == in && result.brickLevels == levels && result.bricksIn == keep)) {
-        result = EntryResult{};
-        result.inputs = in;
-        result.brickLevels = levels;
-        result.bricksIn = keep;
-        CpuSdfData::Bind bind(data_);
-        std::vector<Contributor> contributors = contributorsOf(frame, list, data_, blocks_);
-        Search search;
-        search.contributors = &contributors;
-        search.op = frame.constants.blendOperator;
-        search.radius = frame.constants.blendRadius;
-        search.band = band;
-        const gpu::GpuInstance& inst = frame.entries[e];
-        result.bricksOut = keep;
-        result.bricksMasks.assign(brickBoxes.size(), uint8_t(0xFF));
-        for (size_t b = 0; b < brickBoxes.size(); ++b) {
-            if (!result.bricksOut[b]) continue;
-            search.band = band;
-            result.bricksOut[b] = search.boxMayBlend(inst.worldFromObject, inst.scale, brickBoxes[b].lo, brickBoxes[b].hi, levels) ? 1 : 0;
-            s.cellsKept += result.bricksOut[b];
-            if (!result.bricksOut[b]) continue;
+    // List positions whose pose changed since the last call (every one when anything else did).
+    uint32_t changed = 0xFFu;
+    if (result.bricksValid && result.brickLevels == levels && result.brickOp == frame.constants.blendOperator &&
+        result.brickRadius == radius && result.brickBand == entryBand && result.brickIds == ids &&
+        result.brickObjects == objects && result.bricksIn.size() == keep.size()) {
+        changed = 0;
+        for (uint32_t k = 0; k < list.count; ++k)
+            if (std::memcmp(&result.brickPoses[k], &listPoses[k], sizeof(gpu::GpuBrickPose)) != 0) changed |= 1u << k;
+    } else {
+        result.bricksIn.assign(keep.size(), 0);
+        result.bricksReach.assign(keep.size(), 0);
+        result.bricksOut.assign(keep.size(), 0);
+        result.bricksMasks.assign(keep.size(), uint8_t(0xFF));
+    }
+    result.bricksValid = true;
+    result.brickLevels = levels;
+    result.brickOp = frame.constants.blendOperator;
+    result.brickRadius = radius;
+    result.brickBand = entryBand;
+    result.brickIds = ids;
+    result.brickObjects = objects;
+    result.brickPoses = listPoses;
+    CpuSdfData::Bind bind(data_);
+    std::vector<Contributor> contributors = contributorsOf(frame, list, data_, blocks_);
+    for (uint32_t k = 0; k < list.count; ++k) {
+        // Entry space as the search's world: contributor k's object point is its pose times the
+        // point, its distances in entry units times its distance scale.
+        gpu::GpuInstance& c = contributors[k].instance;
+        const gpu::GpuBrickPose& pose = listPoses[k];
+        glm::mat4 m(1.0f);
+        if (k > 0) {
+            m[0] = glm::vec4(pose.c0, 0.0f);
+            m[1] = glm::vec4(pose.c1, 0.0f);
+            m[2] = glm::vec4(pose.c2, 0.0f);
+            m[3] = glm::vec4(pose.c3, 1.0f);
+        }
+        c.objectFromWorld = m;
+        c.scale = k > 0 ? pose.distanceScale : 1.0f;
+    }
+    Search search;
+    search.contributors = &contributors;
+    search.op = frame.constants.blendOperator;
+    search.radius = radius;
+    const glm::mat4 identity(1.0f);
+    for (size_t b = 0; b < brickBoxes.size(); ++b) {
+        uint32_t active = reach[b] | 1u;
+        if (keep[b] == result.bricksIn[b] && active == result.bricksReach[b] && (active & changed) == 0) {
+            keep[b] = result.bricksOut[b]; // its inputs are those of the last call
+            masks[b] = result.bricksMasks[b];
+            continue;
+        }
+        result.bricksIn[b] = keep[b];
+        result.bricksReach[b] = uint8_t(active);
+        result.bricksMasks[b] = 0xFF;
+        if (keep[b]) {
+            search.band = entryBand;
+            keep[b] = search.boxMayBlend(identity, 1.0f, brickBoxes[b].lo, brickBoxes[b].hi, levels, active) ? 1 : 0;
+            s.cellsKept += keep[b];
+        }
+        if (keep[b]) {
             // The update samples the brick's texels, which span its box. The mask is about
             // which contributors can change the blend there, wherever the surface lies: no band.
             glm::vec3 lo = brickBoxes[b].lo, size = brickBoxes[b].hi - brickBoxes[b].lo;
-            glm::vec3 c = glm::vec3(inst.worldFromObject * glm::vec4(lo + 0.5f * size, 1.0f));
             search.band = std::numeric_limits<float>::infinity();
-            uint32_t mask = search.mayBlend(c, 0.5f * glm::length(size) * inst.scale);
+            uint32_t mask = search.mayBlend(lo + 0.5f * size, 0.5f * glm::length(size), active);
             if (mask != 0) result.bricksMasks[b] = uint8_t(mask);
         }
-        s.cellsTested += search.tested;
-        result.bricksValid = true;
+        result.bricksOut[b] = keep[b];
+        masks[b] = result.bricksMasks[b];
     }
-    keep = result.bricksOut;
-    masks = result.bricksMasks;
+    s.cellsTested += search.tested;
     s.cpuMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
 }
 

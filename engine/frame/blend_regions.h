@@ -104,16 +104,22 @@ public:
     // Hybrid-B: the same test on the entry's bricks instead of an octree over its padded box.
     // brickBoxes: the object-space boxes of its object's bricks; keep: on entry 1 for the bricks
     // to test (the scheduler's candidates), 0 for the others; on return 1 only for the bricks
-    // that can hold a point where the blend differs from the union within `band` of 0, found
-    // by testing each brick's box and then up to `levels` octree levels below it (a brick is
-    // dropped when every sub-box fails). Per entry and frame, with the same cache as find():
-    // static scenes test once. The scheduler calls it entry by entry, so that a scene over the
-    // slot budget stops at the first instance past it.
+    // that can hold a point where the blend differs from the union within `band` (world units)
+    // of 0, found by testing each brick's box and then up to `levels` octree levels below it (a
+    // brick is dropped when every sub-box fails). The scheduler calls it entry by entry, so that
+    // a scene over the slot budget stops at the first instance past it.
+    // The test runs in the entry's object space on the fields the update pass blends: each
+    // contributor through its pose (poses: the entry's GpuBrickPoses, brick_update.h), and per
+    // brick only the contributors whose boxes reach it (reach: bit k for list entry k, as the
+    // scheduler gives the update). So a brick's answer depends on those poses alone, and a brick
+    // whose reaching contributors kept their poses since the last call keeps its answer (a
+    // static scene, or a group moving rigidly, tests nothing again).
     // masks: set per brick to the contributors (bit k: list entry k) that can change the blend
     // anywhere on the brick's texels; the others are exact no-ops
     // there, so the update may leave them out. All bits for a dropped brick.
-    void findBricks(const FrameData& frame, uint32_t entry, const gpu::ContributorList& list, float band,
-                    const std::vector<Aabb>& brickBoxes, uint32_t levels, BlendRegionStats& stats,
+    void findBricks(const FrameData& frame, uint32_t entry, const gpu::ContributorList& list,
+                    const gpu::GpuBrickPoses& poses, float band, const std::vector<Aabb>& brickBoxes,
+                    const std::vector<uint8_t>& reach, uint32_t levels, BlendRegionStats& stats,
                     std::vector<uint8_t>& keep, std::vector<uint8_t>& masks) const;
 
     // Sizes the per-entry cache for a frame of `entries` entries, so that findEntry/findBricks
@@ -153,9 +159,14 @@ private:
         EntryInputs inputs;
         std::vector<gpu::GpuBlendRegion> regions; // cellMasks relative to `cells`
         std::vector<uint32_t> cells;
-        std::vector<uint8_t> bricksIn, bricksOut, bricksMasks; // findBricks: its candidates and its answer
-        uint32_t brickLevels = 0;
+        // findBricks: what its answers depend on (list, poses, blend, levels), then per brick the
+        // candidates, reaches and answers of the last call.
         bool bricksValid = false;
+        uint32_t brickLevels = 0, brickOp = 0;
+        float brickRadius = 0.0f, brickBand = 0.0f;
+        std::vector<uint32_t> brickIds, brickObjects;
+        std::vector<gpu::GpuBrickPose> brickPoses;
+        std::vector<uint8_t> bricksIn, bricksReach, bricksOut, bricksMasks;
     };
 
     CpuSdfData data_; // coarse grids only (fine resolutions cleared)

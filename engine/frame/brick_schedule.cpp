@@ -151,10 +151,16 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     plan.compacted = compacted;
     bool stale = false; // some slot in the table keeps its values from an earlier frame
     std::vector<uint8_t> baseRefreshed(set_->bricks.size(), 0); // base slots computed this frame
-    // Per entry, its contributors' poses (list order, the entry first), as the update reads them.
-    plan.poses.assign(std::max<size_t>(1, frame.entries.size()), entryBrickPoses(frame, UINT32_MAX));
-    for (uint32_t e = 0; e < frame.entries.size(); ++e)
-        if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL) plan.poses[e] = entryBrickPoses(frame, e);
+    // Per entry, its contributors' poses (list order, the entry first), as the update reads them;
+    // computed as the entries are reached, so a scene over the slot budget stops as early.
+    const gpu::GpuBrickPoses noPoses = entryBrickPoses(frame, UINT32_MAX);
+    auto posesUpTo = [&](size_t end) {
+        while (plan.poses.size() < end) {
+            uint32_t e = uint32_t(plan.poses.size());
+            bool field = e < frame.entries.size() && frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL;
+            plan.poses.push_back(field ? entryBrickPoses(frame, e) : noPoses);
+        }
+    };
     // Selective scheme: per entry, the bricks that another contributor's box reaches are the
     // candidates, and the region test (findBricks) keeps those where the blend can move the
     // surface. Entries are tested in batches on all hardware threads; a batch at a time, so a
@@ -197,8 +203,8 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             const gpu::GpuInstance& entry = frame.entries[e];
             if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) return;
             float band = brickRootBand(set_->objects[entry.objectIndex], entry.scale);
-            regions->findBricks(frame, e, frame.contributors[e], band, boxes[e - begin], BlendRegionFinder::kBrickLevels, stats[w],
-                                keeps[e - begin], masks[e - begin]);
+            regions->findBricks(frame, e, frame.contributors[e], plan.poses[e], band, boxes[e - begin], reaches[e - begin],
+                                BlendRegionFinder::kBrickLevels, stats[w], keeps[e - begin], masks[e - begin]);
         });
         for (const BlendRegionStats& w : stats) {
             plan.regionStats.entriesBlending += w.entriesBlending;
@@ -216,6 +222,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
         st.bricks.resize(bo.brickCount);
         std::vector<uint32_t> pool; // this frame's st.pool
         entry.brickSlotOffset = uint32_t(plan.slotTable.size());
+        posesUpTo(size_t(e) + 1);
         // List positions (bit k) whose contributor moved relative to the instance since the last
         // frame: a new pair, or new bits (the entry's own pose is the identity).
         const gpu::ContributorList& entryList = frame.contributors[e];
@@ -232,6 +239,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
         if (selective && e >= batchEnd) {
             batchBegin = e;
             batchEnd = uint32_t(std::min<size_t>(frame.entries.size(), size_t(e) + kRegionBatch));
+            posesUpTo(batchEnd);
             testBatch(batchBegin, batchEnd);
         }
         // The thesis's schemes have no batch: their reaches are computed here.
@@ -306,6 +314,7 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
                                     std::to_string(i) + " of " + std::to_string(scene.instances.size()) +
                                     ", more than " + limitName + " holds");
     }
+    posesUpTo(std::max<size_t>(1, frame.entries.size()));
     for (uint32_t e = 0; e < frame.entries.size(); ++e)
         if (frame.entries[e].mask == gpu::MASK_HYBRID_PROCEDURAL) {
             InstanceState& st = instances_[frame.entryInstance[e]];

@@ -121,7 +121,10 @@ def cases():
                   {2}, r"instances\[0\]\.scale: must be within", 300))
     c.append(Case("blend.radius 1e4, hybrid-b", render(scene("radius", [{"object": "b"}], blend={"radius": 1e4}), "--pipeline",
                                                        "hybrid-b"), {2}, "blend.radius: .*brick lattice of .* bricks per axis", 300))
-    many = scene("many", [{"object": "b", "position": [float(i % 450), 0.0, float(i // 450)]} for i in range(200000)])
+    # Boxes 0.85 apart, so that each blends with its neighbours and needs slots: 1 apart, the region
+    # test keeps so few bricks (about 12 per box) that the slot buffer runs out only after some
+    # 150000 instances, minutes of CPU later.
+    many = scene("many", [{"object": "b", "position": [0.85 * (i % 450), 0.0, 0.85 * (i // 450)]} for i in range(200000)])
     c.append(Case("200000 hybrid instances, hybrid-b", render(many, "--pipeline", "hybrid-b", *SIZE), {2},
                   "many.json: instances: Hybrid-B needs more than .* brick slots .*(device-memory budget|maxBufferSize)", 1500, 150))
     objs = {f"o{i}": {"type": "hybrid", "primitive": "box", "sdf": {"resolution": 256}} for i in range(300)}

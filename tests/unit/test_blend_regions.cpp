@@ -241,29 +241,39 @@ TEST_CASE("Hybrid-B keeps every brick that holds a point of the blended surface 
             }
             std::vector<uint8_t> keep(bo.brickCount, 1), masks, wide(bo.brickCount, 1), wideMasks;
             BlendRegionStats stats;
-            finder.findBricks(frame, e, list, band, boxes, BlendRegionFinder::kBrickLevels, stats, keep, masks);
+            // As the scheduler: the poses and reaches of the entry's contributors.
+            frame.contributors[e] = list;
+            gpu::GpuBrickPoses poses = entryBrickPoses(frame, e);
+            std::vector<uint8_t> reach = entryBrickReaches(set, frame, e);
+            finder.findBricks(frame, e, list, poses, band, boxes, reach, BlendRegionFinder::kBrickLevels, stats, keep, masks);
             // The band the scheme used before (the composition's): the surface band keeps fewer.
-            finder.findBricks(frame, e, list, frame.constants.compositionLower, boxes, BlendRegionFinder::kBrickLevels, stats,
-                              wide, wideMasks);
+            finder.findBricks(frame, e, list, poses, frame.constants.compositionLower, boxes, reach,
+                              BlendRegionFinder::kBrickLevels, stats, wide, wideMasks);
             bricks += bo.brickCount;
             for (uint32_t b = 0; b < bo.brickCount; ++b) {
                 kept += keep[b];
                 keptWideBand += wide[b];
             }
-            // A kept brick's texels and ring see the same blend from its mask's contributors.
+            // A kept brick's texels and ring see the same blend from its mask's contributors as
+            // from all that reach it (those the update blends: a contributor whose padded box
+            // misses the brick stays more than the radius away, where it can move the blend only
+            // far from 0). The mask names only reaching ones.
             for (uint32_t b = 0; b < bo.brickCount; ++b) {
                 if (!keep[b]) continue;
-                gpu::ContributorList pruned = list;
-                pruned.count = 0;
-                for (uint32_t k = 0; k < list.count; ++k)
+                gpu::ContributorList pruned = list, reaching = list;
+                pruned.count = reaching.count = 0;
+                for (uint32_t k = 0; k < list.count; ++k) {
                     if (masks[b] & (1u << k)) pruned.ids[pruned.count++] = list.ids[k];
+                    if (reach[b] & (1u << k)) reaching.ids[reaching.count++] = list.ids[k];
+                }
+                maskMismatch += (masks[b] & ~reach[b]) != 0 ? 1 : 0;
                 prunedContributors += pruned.count;
-                fullContributors += list.count;
+                fullContributors += reaching.count;
                 glm::vec3 ring = (boxes[b].hi - boxes[b].lo) / float(gpu::BRICK_VOXELS);
                 for (int k = 0; k < 8; ++k) {
                     glm::vec3 q = boxes[b].lo - ring + (boxes[b].hi - boxes[b].lo + 2.0f * ring) * glm::vec3(u(rng), u(rng), u(rng));
                     glm::vec3 p = glm::vec3(inst.worldFromObject * glm::vec4(q, 1.0f));
-                    float full = gpu::evalBlendedDistance(p, list, op, radius, false);
+                    float full = gpu::evalBlendedDistance(p, reaching, op, radius, false);
                     float part = gpu::evalBlendedDistance(p, pruned, op, radius, false);
                     maskMismatch += std::abs(full - part) <= 1e-6f * std::max(1.0f, std::abs(full)) ? 0 : 1;
                 }
@@ -305,7 +315,7 @@ TEST_CASE("Hybrid-B keeps every brick that holds a point of the blended surface 
     CHECK(kept < keptWideBand);    // and the surface band drops more than the composition band
     CHECK(outsideCentreRule > 20); // and a too-eager rule is caught
     CHECK(outside == 0);
-    INFO("contributors of kept bricks: " << prunedContributors << " after the masks, " << fullContributors << " listed");
+    INFO("contributors of kept bricks: " << prunedContributors << " after the masks, " << fullContributors << " reaching");
     CHECK(maskMismatch == 0);
     CHECK(prunedContributors < fullContributors);
 }
