@@ -419,7 +419,7 @@ std::vector<int> decodeBrickSlot(const uint32_t* header, const std::vector<uint3
 void runBrickWorkCpu(const gpu::FrameConstants& fc, const BrickPlan& plan, CpuBrickData& data) {
     data.slots = plan.slotTable;
     data.poses = plan.poses;
-    // Every contributor of a work item has its pose in the entry's list (brickContributorPoint
+    // Every contributor of a work item has its pose in the entry's list (brickContributorDistance
     // finds it there).
     for (const gpu::GpuBrickWork& w : plan.work)
         for (uint32_t k = 1, j = 1; k < w.count; ++k) {

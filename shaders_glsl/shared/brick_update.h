@@ -31,19 +31,28 @@ SHARED_INLINE vec3 brickPosePoint(IN(GpuBrickPose) pose, IN(vec3) p) {
     return (pose.c0 * p.x + pose.c1 * p.y) + (pose.c2 * p.z + pose.c3);
 }
 
-// Where contributor k (< work.count) of a work item is: its object point q for the entry's object
-// point p, and the factor to the entry's object units. j: its position in the entry's list,
-// searched from the last one (work ids follow list order, the entry first at 0).
-SHARED_INLINE void brickContributorPoint(IN(GpuBrickWork) work, uint k, IN(vec3) p, INOUT(uint) j, OUT(vec3) q,
-                                         OUT(float) scale) {
-    q = p;
-    scale = 1.0f;
-    if (k == 0u) return;
-    uint id = work.ids[k];
-    while (j + 1u < MAX_BLEND_CONTRIBUTORS && fetchBrickPoseId(work.entry, j) != id) ++j;
-    GpuBrickPose pose = fetchBrickPose(work.entry, j);
-    q = brickPosePoint(pose, p);
-    scale = pose.distanceScale;
+// Contributor k's (< work.count) distance in the entry's units at the entry's object point p,
+// into d: its object point through its pose (j: its position in the entry's list, searched from
+// the last one; work ids follow list order, the entry first at 0). False when it has no field,
+// or when it is an exact no-op for a blend whose running value, nearest distance and count are
+// those given (blendSkips on the model-cube bound), as evalBlendedDistance skips it.
+SHARED_INLINE bool brickContributorDistance(IN(GpuBrickWork) work, uint k, IN(vec3) p, INOUT(uint) j, float running,
+                                            float nearest, uint count, uint op, float radius, OUT(float) d) {
+    vec3 q = p;
+    float scale = 1.0f;
+    if (k > 0u) {
+        uint id = work.ids[k];
+        while (j + 1u < MAX_BLEND_CONTRIBUTORS && fetchBrickPoseId(work.entry, j) != id) ++j;
+        GpuBrickPose pose = fetchBrickPose(work.entry, j);
+        q = brickPosePoint(pose, p);
+        scale = pose.distanceScale;
+    }
+    d = SDF_FAR_DISTANCE;
+    GpuSdfObject obj = fetchSdfObject(fetchInstance(work.ids[k]).objectIndex);
+    if (obj.kind == SDF_KIND_NONE) return false;
+    if (blendSkips(sdfBoxDistance(q, vec3(MODEL_HALF_EXTENT)) * scale, running, nearest, count, op, radius)) return false;
+    d = objectFieldDistance(obj, q, false) * scale;
+    return true;
 }
 
 // Blended distance (object units of the work item's entry) of the work item's contributors at
@@ -59,17 +68,12 @@ SHARED_INLINE float brickUpdateDistance(IN(FrameConstants) fc, IN(GpuBrickWork) 
     float radius = fc.blendRadius / max(inst.scale, 1e-12f);
     float nearest = SDF_FAR_DISTANCE;
     uint j = 1u;
+    float d;
     if (op != BLEND_LSE) {
         float dist = SDF_FAR_DISTANCE;
         uint count = 0u;
         for (uint k = 0u; k < work.count; ++k) {
-            vec3 q;
-            float scale;
-            brickContributorPoint(work, k, p, j, q, scale);
-            GpuSdfObject obj = fetchSdfObject(fetchInstance(work.ids[k]).objectIndex);
-            if (obj.kind == SDF_KIND_NONE) continue;
-            if (blendSkips(sdfBoxDistance(q, vec3(MODEL_HALF_EXTENT)) * scale, dist, nearest, count, op, radius)) continue;
-            float d = objectFieldDistance(obj, q, false) * scale;
+            if (!brickContributorDistance(work, k, p, j, dist, nearest, count, op, radius, d)) continue;
             nearest = count == 0u ? d : min(nearest, d);
             dist = count == 0u ? d : smoothMinQuadratic(dist, d, radius);
             count += 1u;
@@ -78,13 +82,7 @@ SHARED_INLINE float brickUpdateDistance(IN(FrameConstants) fc, IN(GpuBrickWork) 
     }
     DistanceBlend acc = distanceBlendInit();
     for (uint k = 0u; k < work.count; ++k) {
-        vec3 q;
-        float scale;
-        brickContributorPoint(work, k, p, j, q, scale);
-        GpuSdfObject obj = fetchSdfObject(fetchInstance(work.ids[k]).objectIndex);
-        if (obj.kind == SDF_KIND_NONE) continue;
-        if (blendSkips(sdfBoxDistance(q, vec3(MODEL_HALF_EXTENT)) * scale, acc.distance, nearest, acc.count, op, radius)) continue;
-        float d = objectFieldDistance(obj, q, false) * scale;
+        if (!brickContributorDistance(work, k, p, j, acc.distance, nearest, acc.count, op, radius, d)) continue;
         nearest = acc.count == 0u ? d : min(nearest, d);
         distanceBlendAdd(acc, d, op, radius);
     }
