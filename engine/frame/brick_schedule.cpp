@@ -169,9 +169,6 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
     // boxes reach the brick (bit k: list entry k; bit 0, the entry itself, always), computed
     // once and used by the region test and the work lists alike.
     std::vector<std::vector<uint8_t>> reaches;
-    auto reachOf = [&](uint32_t e, const gpu::ContributorList&, std::vector<uint8_t>& reach) {
-        reach = entryBrickReaches(*set_, frame, e);
-    };
     std::vector<std::vector<uint8_t>> keeps, masks; // masks: per brick, the list entries that matter
     uint32_t batchBegin = 0, batchEnd = 0;
     auto testBatch = [&](uint32_t begin, uint32_t end) {
@@ -183,9 +180,8 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             const gpu::GpuInstance& entry = frame.entries[e];
             if (entry.mask != gpu::MASK_HYBRID_PROCEDURAL) continue;
             const gpu::GpuBrickObject& bo = set_->objects[entry.objectIndex];
-            const gpu::ContributorList& list = frame.contributors[e];
             std::vector<uint8_t>& reach = reaches[e - begin];
-            reachOf(e, list, reach);
+            reach = entryBrickReaches(*set_, frame, e);
             std::vector<uint8_t>& keep = keeps[e - begin];
             std::vector<Aabb>& box = boxes[e - begin];
             box.resize(bo.brickCount);
@@ -225,10 +221,10 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
         posesUpTo(size_t(e) + 1);
         // List positions (bit k) whose contributor moved relative to the instance since the last
         // frame: a new pair, or new bits (the entry's own pose is the identity).
-        const gpu::ContributorList& entryList = frame.contributors[e];
+        const gpu::ContributorList& list = frame.contributors[e];
         uint32_t movedPoses = 0;
-        for (uint32_t k = 1; k < entryList.count; ++k) {
-            uint32_t ki = frame.entryInstance[entryList.ids[k]];
+        for (uint32_t k = 1; k < list.count; ++k) {
+            uint32_t ki = frame.entryInstance[list.ids[k]];
             bool same = false;
             if (st.seen)
                 for (const auto& [instance, pose] : st.poses)
@@ -243,9 +239,8 @@ BrickPlan BrickScheduler::plan(const Scene& scene, FrameData& frame, BrickUpdate
             testBatch(batchBegin, batchEnd);
         }
         // The thesis's schemes have no batch: their reaches are computed here.
-        const gpu::ContributorList& list = frame.contributors[e];
         std::vector<uint8_t> ownReach;
-        if (!selective) reachOf(e, list, ownReach);
+        if (!selective) ownReach = entryBrickReaches(*set_, frame, e);
         const std::vector<uint8_t>& reach = selective ? reaches[e - batchBegin] : ownReach;
         for (uint32_t b = 0; b < bo.brickCount; ++b) {
             gpu::GpuBrickWork w{};

@@ -97,11 +97,12 @@ struct Renderer::Impl {
     // their blocks in place (gpu_types.h), so the guess before is small; a frame that runs out
     // of pool is redone (renderFrameImpl).
     double brickPoolWordsPerAppend = 8.0;
-    bool brickAppendFrame = false;  // this frame keeps some slots (its refreshes may append)
     double brickPoolLastAppendWords = 0.0; // words the last such frame appended
     uint32_t brickNewSlots = 0;            // this frame's refreshes into new slots
     static constexpr double kPoolAppendFrames = 2.0; // appending frames a compacted pool has room for
-    bool brickClearHeaders = false; // this frame rewrites every slot: clear the headers first
+    // This frame rewrites every slot (plan.allRefreshed): the pool starts afresh, its headers
+    // cleared first; otherwise it keeps some, and its refreshes may append.
+    bool brickRewritesAll = false;
     // Frames append (some slots keep their values) and the last compaction was forced by a full
     // pool: pools are then sized with room for kPoolAppendFrames frames of the last appending
     // frame's appends, at most half the words in use, so compactions cost at most twice the
@@ -267,8 +268,7 @@ struct Renderer::Impl {
             brickSlotCapacity = capacity;
         }
         refillStorageBuffer(ctx, brickSlots, plan.slotTable, MemoryCategory::BrickData);
-        brickClearHeaders = plan.allRefreshed;
-        brickAppendFrame = !plan.allRefreshed;
+        brickRewritesAll = plan.allRefreshed;
         brickNewSlots = std::min<uint32_t>(plan.newSlots, uint32_t(plan.work.size()));
         preparePool(plan); // before the padding below
         // One workgroup per work item on a 2D grid (the x count is limited); the grid's tail
@@ -351,7 +351,7 @@ struct Renderer::Impl {
         brickPool.download(head, sizeof(head));
         if (head[0] >= brickPoolStart) {
             double perWork = std::max(1.0, double(head[0] - brickPoolStart) / double(work));
-            if (brickAppendFrame) {
+            if (!brickRewritesAll) {
                 // Per refresh of a slot that had blocks: the new slots' share taken out.
                 double others = double(head[0] - brickPoolStart) - double(brickNewSlots) * brickPoolWordsPerWork;
                 perWork = std::max(1.0, others / std::max(1.0, double(work - std::min(work, brickNewSlots))));
@@ -648,7 +648,7 @@ struct Renderer::Impl {
 
     // The Hybrid-B update pass, then a barrier so the box pass and the trace read the new texels.
     void updateBricks(VkCommandBuffer cmd, const gpu::FrameConstants& fc, VkShaderStageFlags stages) {
-        if (brickClearHeaders) { // the pool starts afresh: no slot owns blocks of the old one
+        if (brickRewritesAll) { // the pool starts afresh: no slot owns blocks of the old one
             vkCmdFillBuffer(cmd, brickWords.handle(), 0, VK_WHOLE_SIZE, 0);
             VkMemoryBarrier cleared{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
             cleared.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
