@@ -320,16 +320,13 @@ struct Renderer::Impl {
                 throw ResourceError("", "instances",
                                     "Hybrid-B needs a brick pool of " + formatBytes(need * sizeof(uint32_t)) + ", more than " +
                                         brickSlotLimitName + " holds");
-            // Slots that keep their values keep their blocks: copy the words in use (the caller
-            // compacts a full pool instead, so this happens only when compacting is no better).
-            bool keep = !plan.allRefreshed && brickPoolStart > gpu::BRICK_POOL_FIRST_WORD && brickPoolCapacity > 0;
+            // Only a frame that rewrites every slot replaces a pool in use: an appending frame
+            // is uploaded only when it holds (poolHolds, renderFrameImpl), so its need is within
+            // the capacity. Replacing a pool under slots that keep their blocks would lose them.
+            if (!plan.allRefreshed && brickPoolCapacity > 0 && brickPoolStart > gpu::BRICK_POOL_FIRST_WORD)
+                throw Error("Hybrid-B: an appending frame would replace the brick pool (internal error)");
             Buffer pool(ctx, VkDeviceSize(need) * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                         MemoryCategory::SdfRecalculated);
-            if (keep)
-                ctx.submitAndWait([&](VkCommandBuffer cmd) {
-                    VkBufferCopy c{0, 0, VkDeviceSize(brickPoolStart) * sizeof(uint32_t)};
-                    vkCmdCopyBuffer(cmd, brickPool.handle(), pool.handle(), 1, &c);
-                });
             brickPool = std::move(pool);
             brickPoolCapacity = uint32_t(need); // uploadFrame binds it
         }
