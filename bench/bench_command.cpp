@@ -263,45 +263,39 @@ private:
             const MethodInfo& m = info(mm);
             RunResult res;
             std::fprintf(stderr, "[bench] %s %s %3u instances %-21s ", backend.c_str(), toString(v), count, m.id);
-            if (!isImplemented(m.pipeline)) {
-                res.missing = true;
-                res.missingReason = std::string("pipeline ") + meldrt::toString(m.pipeline) + " not implemented yet";
-                std::fprintf(stderr, "missing (%s)\n", res.missingReason.c_str());
-            } else {
-                auto start = Clock::now();
-                try {
-                    MemoryStats before = ctx.memoryStats();
-                    checkRenderResources(ctx, scene, {makeDesc(m, o_, tq)});
-                    Renderer r(ctx, scene);
-                    double ctorSeconds = secondsSince(start);
-                    res = timeMethod(ctx, scene, m, v, r, before);
-                    res.setupSeconds = ctorSeconds;
-                    FrameDesc qd = makeDesc(m, o_, tq);
-                    images[mm] = r.render(qd);
-                    // Hybrid-A's regions are its traced boxes (Hybrid-B's pick bricks instead).
-                    if (m.scheme == HybridScheme::Selective && m.pipeline == PipelineKind::HybridA && usesBlendRegions(qd)) {
-                        // Where this frame did SDF work: pixels whose primary ray crosses a region.
-                        res.hasRegionPixels = true;
-                        res.regionPixelShare = meldrt::regionPixelShare(images[mm], makeFrameConstants(scene, qd), r.lastRegions(),
-                                                                          r.lastRegionCells());
-                    }
-                    std::fprintf(stderr, "frame %.2f ms (min %.2f, max %.2f), wall %.2f ms  [%.1f s: setup %.1f, warm-up %.1f]\n",
-                                 res.frameMs.avg, res.frameMs.min, res.frameMs.max, res.wallMs.avg, secondsSince(start),
-                                 res.setupSeconds, res.warmupSeconds);
-                } catch (const NotImplementedError& e) {
-                    // isImplemented() said yes but the renderer refused: still missing, never faked.
-                    res = RunResult{};
-                    res.missing = true;
-                    res.missingReason = e.what();
-                    std::fprintf(stderr, "missing (%s)\n", e.what());
-                } catch (const ResourceError& e) {
-                    // Over this machine's budget: reported as missing with the reason, and the
-                    // sweep goes on (a larger count must not take the whole report down).
-                    res = RunResult{};
-                    res.missing = true;
-                    res.missingReason = std::string("over budget: ") + e.message();
-                    std::fprintf(stderr, "missing (%s)\n", res.missingReason.c_str());
+            auto start = Clock::now();
+            try {
+                MemoryStats before = ctx.memoryStats();
+                checkRenderResources(ctx, scene, {makeDesc(m, o_, tq)});
+                Renderer r(ctx, scene);
+                double ctorSeconds = secondsSince(start);
+                res = timeMethod(ctx, scene, m, v, r, before);
+                res.setupSeconds = ctorSeconds;
+                FrameDesc qd = makeDesc(m, o_, tq);
+                images[mm] = r.render(qd);
+                // Hybrid-A's regions are its traced boxes (Hybrid-B's pick bricks instead).
+                if (m.scheme == HybridScheme::Selective && m.pipeline == PipelineKind::HybridA && usesBlendRegions(qd)) {
+                    // Where this frame did SDF work: pixels whose primary ray crosses a region.
+                    res.hasRegionPixels = true;
+                    res.regionPixelShare = meldrt::regionPixelShare(images[mm], makeFrameConstants(scene, qd), r.lastRegions(),
+                                                                      r.lastRegionCells());
                 }
+                std::fprintf(stderr, "frame %.2f ms (min %.2f, max %.2f), wall %.2f ms  [%.1f s: setup %.1f, warm-up %.1f]\n",
+                             res.frameMs.avg, res.frameMs.min, res.frameMs.max, res.wallMs.avg, secondsSince(start),
+                             res.setupSeconds, res.warmupSeconds);
+            } catch (const NotImplementedError& e) {
+                // The renderer refused what it does not build: reported missing, never faked.
+                res = RunResult{};
+                res.missing = true;
+                res.missingReason = e.what();
+                std::fprintf(stderr, "missing (%s)\n", e.what());
+            } catch (const ResourceError& e) {
+                // Over this machine's budget: reported as missing with the reason, and the
+                // sweep goes on (a larger count must not take the whole report down).
+                res = RunResult{};
+                res.missing = true;
+                res.missingReason = std::string("over budget: ") + e.message();
+                std::fprintf(stderr, "missing (%s)\n", res.missingReason.c_str());
             }
             res.backend = backend;
             res.variant = v;

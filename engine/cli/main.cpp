@@ -61,16 +61,13 @@ struct PassImage {
 // The frames a pipeline/pass pair renders (--pass all: every stage; for Hybrid-B the six
 // images of the thesis's Figure 14, in its order).
 std::vector<PassImage> passImages(const FrameDesc& base, PassKind pass) {
-    FrameDesc tri = base, sdf = base, fine = base, coarse = base, bricks = base, hybridA = base;
-    tri.pipeline = PipelineKind::Triangle;
-    sdf.pipeline = PipelineKind::SdfOnly;
-    sdf.fineGrids = base.pipeline == PipelineKind::SdfOnly;
-    fine.pipeline = PipelineKind::SdfOnly;
-    coarse.pipeline = PipelineKind::SdfOnly;
-    coarse.fineGrids = false;
-    bricks.pipeline = PipelineKind::HybridB;
-    bricks.brickSdfOnly = true;
+    // The stages themselves are passFrame's (shared with the demo's pass views).
+    FrameDesc hybridA = base, fine = base;
     hybridA.pipeline = PipelineKind::HybridA;
+    fine.pipeline = PipelineKind::SdfOnly; // the SDF-only 256^3 baseline
+    fine.fineGrids = true;
+    FrameDesc tri = passFrame(base, PassKind::Triangle);
+    FrameDesc coarse = passFrame(hybridA, PassKind::Sdf);
     bool hybrid = base.pipeline == PipelineKind::HybridA;
     bool hybridB = base.pipeline == PipelineKind::HybridB;
     if (base.pipeline == PipelineKind::Triangle && (pass == PassKind::Sdf || pass == PassKind::All))
@@ -79,16 +76,19 @@ std::vector<PassImage> passImages(const FrameDesc& base, PassKind pass) {
     case PassKind::Composite: return {{"composite", "composite", base}};
     case PassKind::Triangle: return {{"triangle", "triangle-only", tri}};
     case PassKind::Sdf:
-        if (hybridB) return {{"sdf", "Hybrid-B SDF (bricks)", bricks}};
-        return {{"sdf", hybrid ? "Hybrid-A SDF (coarse)" : "SDF-only", sdf}};
+        return {{"sdf", hybridB ? "Hybrid-B SDF (bricks)" : hybrid ? "Hybrid-A SDF (coarse)" : "SDF-only",
+                 passFrame(base, PassKind::Sdf)}};
     case PassKind::All: break;
     }
     if (hybridB)
-        return {{"triangle", "triangle-only", tri},          {"sdf-a", "Hybrid-A SDF (coarse)", coarse},
-                {"sdf", "Hybrid-B SDF (bricks)", bricks},     {"sdf-only", "SDF-only 256^3", fine},
-                {"composite-a", "Hybrid-A composite", hybridA}, {"composite", "Hybrid-B composite", base}};
-    if (!hybrid) return {{"triangle", "triangle-only", tri}, {"sdf", "SDF-only 256^3", sdf}};
-    return {{"triangle", "triangle-only", tri}, {"sdf", "Hybrid-A SDF (coarse)", sdf},
+        return {{"triangle", "triangle-only", tri},
+                {"sdf-a", "Hybrid-A SDF (coarse)", coarse},
+                {"sdf", "Hybrid-B SDF (bricks)", passFrame(base, PassKind::Sdf)},
+                {"sdf-only", "SDF-only 256^3", fine},
+                {"composite-a", "Hybrid-A composite", hybridA},
+                {"composite", "Hybrid-B composite", base}};
+    if (!hybrid) return {{"triangle", "triangle-only", tri}, {"sdf", "SDF-only 256^3", fine}};
+    return {{"triangle", "triangle-only", tri}, {"sdf", "Hybrid-A SDF (coarse)", coarse},
             {"composite", "Hybrid-A composite", base}, {"sdf-only", "SDF-only 256^3", fine}};
 }
 
@@ -139,9 +139,6 @@ int runRender(const RenderOptions& opt) {
     desc.timeS = opt.timeS;
     desc.brickUpdate = opt.brickUpdate;
     desc.scheme = opt.scheme;
-    // Fail before touching the GPU for what is not built yet.
-    if (!isImplemented(desc.pipeline))
-        throw NotImplementedError(std::string("pipeline '") + toString(desc.pipeline) + "'");
     std::vector<PassImage> images = passImages(desc, opt.pass);
 
     for (const auto& out : {opt.output, opt.png})

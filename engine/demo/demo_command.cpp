@@ -134,14 +134,6 @@ public:
     explicit DemoApp(const DemoOptions& opt)
         : opt_(opt), scene_(loadScene(opt.scene)), camera_(scene_.camera) {
         pipeline_ = opt.pipeline.value_or(scene_.pipeline);
-        // Refuse an explicitly requested pipeline that does not exist yet, like `meldrt render`;
-        // a scene that merely names one starts on the triangle pipeline instead.
-        if (!isImplemented(pipeline_)) {
-            if (opt.pipeline) throw NotImplementedError(std::string("pipeline '") + toString(pipeline_) + "'");
-            std::fprintf(stderr, "meldrt: demo: the scene's pipeline '%s' is not implemented yet; starting with 'triangle'\n",
-                         toString(pipeline_));
-            pipeline_ = PipelineKind::Triangle;
-        }
         pass_ = opt.pass;
         overlay_ = opt.overlay;
         vsync_ = opt.vsync;
@@ -338,17 +330,10 @@ private:
         d.pipeline = pipeline_;
         d.brickUpdate = brickUpdate_;
         d.camera = camera_.camera();
-        // The pass views mirror `meldrt render --pass` (engine/cli/main.cpp passImages): the
-        // triangle pass is the triangle pipeline, the SDF pass the SDF-only pipeline on the
-        // hybrid's coarse grids (fine grids for the SDF-only pipeline itself; the triangle
-        // pipeline has no SDF pass, so it shows the SDF-only baseline); Hybrid-B's is its
-        // brick-set SDF alone.
-        if (pass_ == PassView::Triangle) d.pipeline = PipelineKind::Triangle;
-        else if (pass_ == PassView::Sdf && pipeline_ == PipelineKind::HybridB) d.brickSdfOnly = true;
-        else if (pass_ == PassView::Sdf) {
-            d.pipeline = PipelineKind::SdfOnly;
-            d.fineGrids = pipeline_ == PipelineKind::SdfOnly || pipeline_ == PipelineKind::Triangle;
-        }
+        // The pass views are `meldrt render --pass`'s frames (passFrame); the triangle
+        // pipeline's SDF view, which the CLI refuses, shows the SDF-only baseline.
+        if (pass_ == PassView::Triangle) return passFrame(d, PassKind::Triangle);
+        if (pass_ == PassView::Sdf) return passFrame(d, PassKind::Sdf);
         return d;
     }
 
@@ -373,10 +358,6 @@ private:
     }
 
     void selectPipeline(PipelineKind p) {
-        if (!isImplemented(p)) {
-            setStatus(std::string("pipeline ") + toString(p) + ": not implemented yet");
-            return;
-        }
         pipeline_ = p;
         setStatus(std::string("pipeline: ") + toString(p));
     }
@@ -557,9 +538,7 @@ private:
         ImGui::PushItemWidth(150);
         if (ImGui::BeginCombo("pipeline", toString(pipeline_))) {
             for (PipelineKind p : kPipelines) {
-                bool ok = isImplemented(p);
-                std::string label = std::string(toString(p)) + (ok ? "" : " (not implemented yet)");
-                if (ImGui::Selectable(label.c_str(), p == pipeline_, ok ? 0 : ImGuiSelectableFlags_Disabled)) selectPipeline(p);
+                if (ImGui::Selectable(toString(p), p == pipeline_)) selectPipeline(p);
             }
             ImGui::EndCombo();
         }

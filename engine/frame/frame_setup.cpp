@@ -65,7 +65,23 @@ bool usesBlendRegions(const FrameDesc& desc) {
            desc.scheme == HybridScheme::Selective;
 }
 
-bool isImplemented(PipelineKind) { return true; }
+FrameDesc passFrame(const FrameDesc& base, PassKind pass) {
+    FrameDesc d = base;
+    switch (pass) {
+    case PassKind::Composite: return d;
+    case PassKind::Triangle: d.pipeline = PipelineKind::Triangle; return d;
+    case PassKind::Sdf:
+        if (base.pipeline == PipelineKind::HybridB) {
+            d.brickSdfOnly = true;
+            return d;
+        }
+        d.pipeline = PipelineKind::SdfOnly;
+        d.fineGrids = base.pipeline == PipelineKind::SdfOnly || base.pipeline == PipelineKind::Triangle;
+        return d;
+    case PassKind::All: break;
+    }
+    throw Error("passFrame: --pass all is several frames, not one");
+}
 
 bool needsFineGrids(const FrameDesc& desc) { return desc.pipeline == PipelineKind::SdfOnly && desc.fineGrids; }
 

@@ -51,9 +51,6 @@ class BlendRegionFinder;
 
 const char* toString(PassKind pass);
 
-// Whether the pipeline exists yet; the CLI and the Renderer refuse the others.
-bool isImplemented(PipelineKind pipeline);
-
 struct FrameDesc {
     uint32_t width = 0;
     uint32_t height = 0;
@@ -68,6 +65,13 @@ struct FrameDesc {
     uint32_t regionDepth = 0;
     std::optional<Camera> camera; // overrides the scene's camera (the demo's interactive camera)
 };
+
+// The frame of one stage of base's pipeline, as `meldrt render --pass` and the demo's pass views
+// show it: Composite is base itself; Triangle the triangle pipeline; Sdf the SDF alone, which is
+// Hybrid-B's brick set (brickSdfOnly), the SDF-only pipeline on the coarse grids for Hybrid-A,
+// and on the fine 256^3 grids for SDF-only itself and for the triangle pipeline (which has no
+// field of its own: the baseline). PassKind::All is several frames (the CLI's contact sheet).
+FrameDesc passFrame(const FrameDesc& base, PassKind pass);
 
 // Which grids a frame samples: fine for the SDF-only baseline, coarse for the hybrid pipelines.
 bool needsFineGrids(const FrameDesc& desc);

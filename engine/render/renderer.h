@@ -67,8 +67,7 @@ public:
     Renderer(const Renderer&) = delete;
     Renderer& operator=(const Renderer&) = delete;
 
-    // Renders one frame and reads all AOVs back. Throws NotImplementedError for pipelines
-    // that do not exist yet.
+    // Renders one frame and reads all AOVs back.
     AovImage render(const FrameDesc& desc);
     // Renders one frame without reading it back (benchmark frames); readback() then fetches it.
     void renderFrame(const FrameDesc& desc);
