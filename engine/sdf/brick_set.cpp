@@ -176,7 +176,10 @@ GpuBrick fetchBrick(uint i) { return at(boundBricks().set->bricks, i, "brick"); 
 uint fetchBrickSlot(uint i) { return at(boundBricks().slots, i, "slot table"); }
 uint fetchBrickWord(uint i) { return at(boundBricks().words, i, "slot word"); }
 uint fetchBrickActive(uint i) { return at(boundBricks().active, i, "active"); }
-uint fetchBrickPoolWord(uint i) { return at(boundBricks().pool, i, "brick pool word"); }
+uint fetchBrickPoolWord(uint i) {
+    ++cpuSdfReads().field;
+    return at(boundBricks().pool, i, "brick pool word");
+}
 BvhNode fetchBrickNode(uint i) { return at(boundBricks().set->nodes, i, "brick node"); }
 uint fetchBrickIndex(uint i) { return at(boundBricks().set->indices, i, "brick index"); }
 uint fetchBlendBrick(uint i) { return at(boundBricks().records, i, "entry record"); }

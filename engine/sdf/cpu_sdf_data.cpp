@@ -15,6 +15,7 @@ namespace {
 
 // Data read by this thread's fetch functions; set only inside CpuSdfData::Bind scopes.
 thread_local const CpuSdfData* tlSdf = nullptr;
+thread_local CpuSdfReads tlReads;
 
 void checkGrid(const std::vector<float>& values, uint32_t offset, uint32_t n, size_t object) {
     if (n == 0) return;
@@ -25,6 +26,8 @@ void checkGrid(const std::vector<float>& values, uint32_t offset, uint32_t n, si
 }
 
 } // namespace
+
+CpuSdfReads& cpuSdfReads() { return tlReads; }
 
 CpuSdfData::Bind::Bind(const CpuSdfData& data) : previous_(tlSdf) { tlSdf = &data; }
 CpuSdfData::Bind::~Bind() { tlSdf = previous_; }
@@ -81,6 +84,7 @@ namespace meldrt::gpu {
 
 float fetchGridValue(uint i) {
     assert(tlSdf && i < tlSdf->gridValues.size());
+    ++tlReads.field;
     return tlSdf->gridValues[i];
 }
 
@@ -91,6 +95,7 @@ GpuSdfObject fetchSdfObject(uint objectIndex) {
 
 BvhNode fetchProximityNode(uint i) {
     assert(tlSdf && i < tlSdf->proximity.nodes.size());
+    ++tlReads.proximity;
     return tlSdf->proximity.nodes[i];
 }
 

@@ -36,6 +36,16 @@ struct CpuSdfData {
     };
 };
 
+// What the calling thread's shared code has read since the counters were last reset: the C++
+// measure of SDF work (the C++ reference's ReferenceStats). Field reads: grid values
+// (fetchGridValue) and brick pool words (fetchBrickPoolWord, Hybrid-B's stored texels);
+// proximity reads: proximity-BVH nodes (fetchProximityNode, a contributor gather).
+struct CpuSdfReads {
+    uint64_t field = 0;
+    uint64_t proximity = 0;
+};
+CpuSdfReads& cpuSdfReads();
+
 // The world box of an instance's object cube [-0.4, 0.4]^3 (where every object surface lies),
 // padded by `pad` world units on every side.
 Aabb paddedFieldBounds(const glm::mat4& worldFromObject, float pad);

@@ -330,7 +330,9 @@ SHARED_INLINE bool intersectBrick(IN(FrameConstants) fc, uint entry, uint brick,
 // FRAME_FLAG_ENTRY_BRICK_TREES (compute, selective scheme) the walk is the entry's own tree of
 // its slotted bricks instead (EntryBrickTrees, brick_schedule.h), named by its record: the same
 // bricks that have a slot, without the walk through those that have none.
-// The entry's contributors are read once, up front (list: for the shading too).
+// The entry's contributors are read once, at the first brick the walk meets that has a slot
+// (list: for the shading too): an entry whose walk meets none, as every isolated instance's in
+// the selective scheme, gathers nothing.
 SHARED_INLINE bool intersectBrickEntryList(IN(FrameConstants) fc, uint entry, IN(Ray) worldRay, float tMin, float tMax,
                                            bool shadow, OUT(float) tHit, OUT(HybridHit) best, OUT(ContributorList) list) {
     tHit = tMax;
@@ -340,7 +342,6 @@ SHARED_INLINE bool intersectBrickEntryList(IN(FrameConstants) fc, uint entry, IN
     GpuInstance inst = fetchInstance(entry);
     GpuBrickObject bo = fetchBrickObject(inst.objectIndex);
     if (bo.brickCount == 0u) return false;
-    list = MELDRT_ENTRY_CONTRIBUTORS(entry);
     bool selective = (fc.flags & FRAME_FLAG_BLEND_BRICKS) != 0u;
     bool ownTree = (fc.flags & FRAME_FLAG_ENTRY_BRICK_TREES) != 0u;
     uint nodeBase = bo.nodeOffset;
@@ -357,6 +358,7 @@ SHARED_INLINE bool intersectBrickEntryList(IN(FrameConstants) fc, uint entry, IN
     uint sp = 0u;
     stack[sp++] = nodeBase;
     bool found = false;
+    bool haveList = false;
     while (sp > 0u) {
         BvhNode node = fetchBrickNode(stack[--sp]);
         float tEnter;
@@ -373,6 +375,10 @@ SHARED_INLINE bool intersectBrickEntryList(IN(FrameConstants) fc, uint entry, IN
             // an entry's own tree holds slotted bricks only.
             if (selective && !ownTree && fetchBrickSlot(inst.brickSlotOffset + brick - bo.firstBrick) == NO_BLEND_REGION)
                 continue;
+            if (!haveList) {
+                list = MELDRT_ENTRY_CONTRIBUTORS(entry);
+                haveList = true;
+            }
             float t;
             HybridHit h;
             if (intersectBrickList(fc, entry, brick, worldRay, tMin, tHit, shadow, t, h, list, true)) {

@@ -1013,3 +1013,52 @@ TEST_CASE("selective hybrids look up a pixel's triangle once, at its closest SDF
         CHECK(thesis.triangleLookups > 2 * selective.triangleLookups);
     }
 }
+
+// The selective scheme's promise, counted in the shared code (ReferenceStats): the pixels' rays
+// do SDF work (read field values, walk the proximity BVH) only where blending can change the
+// surface. Apart, every hybrid instance is its triangles: no field read and no proximity walk at
+// all, and the image is the triangle pipeline's. Close, fields are read, but on fewer pixels and
+// less of them than the thesis's schemes read (every padded box, every brick).
+TEST_CASE("selective hybrids read fields only where instances blend", "[bricks][regions]") {
+    GridSceneOptions apart = smallGrid();
+    apart.animated = false;
+    apart.restGapFraction = 6.0f; // surfaces 6 blend radii apart: nothing within reach
+    GridSceneOptions close = smallGrid();
+    Scene sceneApart = makeGridScene(apart);
+    Scene sceneClose = makeGridScene(close);
+    FrameDesc triangles{apart.width, apart.height, 0.0f, PipelineKind::Triangle};
+    AovImage triangleImage = renderReference(sceneApart, triangles);
+    for (PipelineKind pipeline : {PipelineKind::HybridA, PipelineKind::HybridB}) {
+        INFO(toString(pipeline));
+        FrameDesc desc{apart.width, apart.height, 0.0f, pipeline};
+        ReferenceStats selective;
+        AovImage image = renderReference(sceneApart, desc, &selective);
+        CHECK(selective.fieldReads == 0);
+        CHECK(selective.proximityReads == 0);
+        size_t same = 0, hits = 0;
+        for (size_t i = 0; i < image.pixels.size(); ++i) {
+            const gpu::PixelAov& p = image.pixels[i];
+            const gpu::PixelAov& t = triangleImage.pixels[i];
+            same += p.color == t.color && (p.depth == t.depth || (std::isinf(p.depth) && std::isinf(t.depth))) ? 1 : 0;
+            hits += std::isfinite(t.depth) ? 1 : 0;
+        }
+        CHECK(same == image.pixels.size());
+        CHECK(hits > image.pixels.size() / 4); // the instances and the floor fill the view
+
+        FrameDesc closeDesc{close.width, close.height, 0.5f, pipeline};
+        ReferenceStats selectiveClose, thesisClose;
+        renderReference(sceneClose, closeDesc, &selectiveClose);
+        closeDesc.scheme = HybridScheme::Thesis;
+        renderReference(sceneClose, closeDesc, &thesisClose);
+        INFO("close: selective " << selectiveClose.fieldReads << " field reads in " << selectiveClose.pixelsWithFieldReads
+                                 << " pixels, thesis scheme " << thesisClose.fieldReads << " in "
+                                 << thesisClose.pixelsWithFieldReads);
+        // Measured (this 4-instance grid, 256x144): Hybrid-A 6.1 M reads in 7099 pixels against
+        // 13.9 M in 24394; Hybrid-B 2.0 M in 5317 against 2.6 M in 6946 (the thesis's unblended
+        // bricks hold the instance's own field, which rays read wherever they cross its surface).
+        CHECK(selectiveClose.pixelsWithFieldReads > 100);
+        CHECK(selectiveClose.pixelsWithFieldReads < thesisClose.pixelsWithFieldReads);
+        CHECK(selectiveClose.fieldReads < thesisClose.fieldReads);
+        if (pipeline == PipelineKind::HybridA) CHECK(2 * selectiveClose.pixelsWithFieldReads < thesisClose.pixelsWithFieldReads);
+    }
+}
