@@ -356,7 +356,7 @@ PlotSet writePlots(const BenchReport& rep, const std::filesystem::path& dir) {
     std::string missingNote;
     for (const std::string& l : missingLabels) missingNote += (missingNote.empty() ? "" : ", ") + l;
     // On a second title line: gnuplot expands \n in double-quoted strings.
-    if (!missingNote.empty()) missingNote = "\\nmissing (not implemented): " + missingNote;
+    if (!missingNote.empty()) missingNote = "\\nmissing (not built, or over budget): " + missingNote;
 
     auto present = [&](const std::string& backend, Variant v, Method m) {
         for (uint32_t c : o.counts) {

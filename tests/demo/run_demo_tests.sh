@@ -110,10 +110,10 @@ for extent in 320x176 128x72 64x48; do
   grep -q "swapchain $extent" <<<"$last_output" || fail "resize run never presented at $extent"
 done
 
-# --- every switch key (pipeline, pass, Hybrid-B refused, blend, instances, bricks, vsync, both
+# --- every switch key (pipeline, pass, blend, instances, bricks, vsync, both
 # backends, animation, overlay) and camera moves, overlay on: clean exit, no validation message ---
 expect 0 "backend: compute" "$meldrt" demo "$scene" --pipeline triangle --test-switches --frames 75 --size $size
-for status in "pass view: source" "pipeline( hybrid-b: not implemented yet|: hybrid-b)" "blend radius 0.225" \
+for status in "pass view: source" "pipeline: hybrid-b" "blend radius 0.225" \
               "instance added" "instance removed" "backend: rt" "pipeline: sdf-only" "vsync off" "camera orbit"; do
   grep -qE "$status" <<<"$last_output" || fail "switch run: no '$status'"
 done
