@@ -67,6 +67,7 @@ std::vector<PassImage> passImages(const FrameDesc& base, PassKind pass) {
     fine.pipeline = PipelineKind::SdfOnly; // the SDF-only 256^3 baseline
     fine.fineGrids = true;
     FrameDesc tri = passFrame(base, PassKind::Triangle);
+    FrameDesc sdf = passFrame(base, PassKind::Sdf);
     FrameDesc coarse = passFrame(hybridA, PassKind::Sdf);
     bool hybrid = base.pipeline == PipelineKind::HybridA;
     bool hybridB = base.pipeline == PipelineKind::HybridB;
@@ -77,13 +78,13 @@ std::vector<PassImage> passImages(const FrameDesc& base, PassKind pass) {
     case PassKind::Triangle: return {{"triangle", "triangle-only", tri}};
     case PassKind::Sdf:
         return {{"sdf", hybridB ? "Hybrid-B SDF (bricks)" : hybrid ? "Hybrid-A SDF (coarse)" : "SDF-only",
-                 passFrame(base, PassKind::Sdf)}};
+                 sdf}};
     case PassKind::All: break;
     }
     if (hybridB)
         return {{"triangle", "triangle-only", tri},
                 {"sdf-a", "Hybrid-A SDF (coarse)", coarse},
-                {"sdf", "Hybrid-B SDF (bricks)", passFrame(base, PassKind::Sdf)},
+                {"sdf", "Hybrid-B SDF (bricks)", sdf},
                 {"sdf-only", "SDF-only 256^3", fine},
                 {"composite-a", "Hybrid-A composite", hybridA},
                 {"composite", "Hybrid-B composite", base}};

@@ -138,11 +138,14 @@ AovImage renderReference(const Scene& scene, const FrameDesc& desc, ReferenceSta
             for (uint32_t y = w; y < desc.height; y += workers)
                 for (uint32_t x = 0; x < desc.width; ++x) {
                     gpu::tlPixelLookups = 0;
-                    cpuSdfReads() = CpuSdfReads{};
-                    image.at(x, y) = gpu::renderPixel(frame.constants, glm::uvec2(x, y));
-                    ws.fieldReads += cpuSdfReads().field;
-                    ws.pixelsWithFieldReads += cpuSdfReads().field > 0 ? 1 : 0;
-                    ws.proximityReads += cpuSdfReads().proximity;
+                    CpuSdfReads reads;
+                    {
+                        CountSdfReads count(reads);
+                        image.at(x, y) = gpu::renderPixel(frame.constants, glm::uvec2(x, y));
+                    }
+                    ws.fieldReads += reads.field;
+                    ws.pixelsWithFieldReads += reads.field > 0 ? 1 : 0;
+                    ws.proximityReads += reads.proximity;
                     ws.triangleLookups += gpu::tlPixelLookups;
                     ws.maxPixelLookups = std::max(ws.maxPixelLookups, gpu::tlPixelLookups);
                     ws.pixelsWithLookups += gpu::tlPixelLookups > 0 ? 1 : 0;

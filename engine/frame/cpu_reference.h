@@ -12,7 +12,7 @@ struct ReferenceStats {
     uint64_t triangleLookups = 0;    // backendHybridTriangle calls (hybrid triangle lookups), all rays
     uint32_t maxPixelLookups = 0;    // the most of them in one pixel (its primary and shadow rays)
     uint64_t pixelsWithLookups = 0;
-    // SDF work of the pixels' rays (cpuSdfReads, sdf/cpu_sdf_data.h): field values read (grid
+    // SDF work of the pixels' rays (CountSdfReads, sdf/cpu_sdf_data.h): field values read (grid
     // values and Hybrid-B's stored texel words) and proximity-BVH nodes walked. Preparing the
     // frame (region search, brick update) is not counted.
     uint64_t fieldReads = 0;

@@ -325,9 +325,8 @@ struct Renderer::Impl {
             // the capacity. Replacing a pool under slots that keep their blocks would lose them.
             if (!plan.allRefreshed && brickPoolCapacity > 0 && brickPoolStart > gpu::BRICK_POOL_FIRST_WORD)
                 throw Error("Hybrid-B: an appending frame would replace the brick pool (internal error)");
-            Buffer pool(ctx, VkDeviceSize(need) * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
-                        MemoryCategory::SdfRecalculated);
-            brickPool = std::move(pool);
+            brickPool = Buffer(ctx, VkDeviceSize(need) * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
+                               MemoryCategory::SdfRecalculated);
             brickPoolCapacity = uint32_t(need); // uploadFrame binds it
         }
         // An appending frame's pool already holds its words in use and size (readPool).

@@ -177,7 +177,7 @@ uint fetchBrickSlot(uint i) { return at(boundBricks().slots, i, "slot table"); }
 uint fetchBrickWord(uint i) { return at(boundBricks().words, i, "slot word"); }
 uint fetchBrickActive(uint i) { return at(boundBricks().active, i, "active"); }
 uint fetchBrickPoolWord(uint i) {
-    ++cpuSdfReads().field;
+    if (CpuSdfReads* reads = countedSdfReads()) ++reads->field;
     return at(boundBricks().pool, i, "brick pool word");
 }
 BvhNode fetchBrickNode(uint i) { return at(boundBricks().set->nodes, i, "brick node"); }

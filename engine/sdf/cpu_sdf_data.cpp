@@ -15,7 +15,7 @@ namespace {
 
 // Data read by this thread's fetch functions; set only inside CpuSdfData::Bind scopes.
 thread_local const CpuSdfData* tlSdf = nullptr;
-thread_local CpuSdfReads tlReads;
+thread_local CpuSdfReads* tlReads = nullptr;
 
 void checkGrid(const std::vector<float>& values, uint32_t offset, uint32_t n, size_t object) {
     if (n == 0) return;
@@ -27,7 +27,9 @@ void checkGrid(const std::vector<float>& values, uint32_t offset, uint32_t n, si
 
 } // namespace
 
-CpuSdfReads& cpuSdfReads() { return tlReads; }
+CountSdfReads::CountSdfReads(CpuSdfReads& into) : previous_(tlReads) { tlReads = &into; }
+CountSdfReads::~CountSdfReads() { tlReads = previous_; }
+CpuSdfReads* countedSdfReads() { return tlReads; }
 
 CpuSdfData::Bind::Bind(const CpuSdfData& data) : previous_(tlSdf) { tlSdf = &data; }
 CpuSdfData::Bind::~Bind() { tlSdf = previous_; }
@@ -84,7 +86,7 @@ namespace meldrt::gpu {
 
 float fetchGridValue(uint i) {
     assert(tlSdf && i < tlSdf->gridValues.size());
-    ++tlReads.field;
+    if (tlReads) ++tlReads->field;
     return tlSdf->gridValues[i];
 }
 
@@ -95,7 +97,7 @@ GpuSdfObject fetchSdfObject(uint objectIndex) {
 
 BvhNode fetchProximityNode(uint i) {
     assert(tlSdf && i < tlSdf->proximity.nodes.size());
-    ++tlReads.proximity;
+    if (tlReads) ++tlReads->proximity;
     return tlSdf->proximity.nodes[i];
 }
 

@@ -36,15 +36,28 @@ struct CpuSdfData {
     };
 };
 
-// What the calling thread's shared code has read since the counters were last reset: the C++
+// What the calling thread's shared code reads while a CountSdfReads scope is open: the C++
 // measure of SDF work (the C++ reference's ReferenceStats). Field reads: grid values
 // (fetchGridValue) and brick pool words (fetchBrickPoolWord, Hybrid-B's stored texels);
-// proximity reads: proximity-BVH nodes (fetchProximityNode, a contributor gather).
+// proximity reads: proximity-BVH nodes (fetchProximityNode, a contributor gather). Outside a
+// scope nothing is counted, so the CPU region search and brick update pay one test of a
+// thread-local pointer per read, not a count.
 struct CpuSdfReads {
     uint64_t field = 0;
     uint64_t proximity = 0;
 };
-CpuSdfReads& cpuSdfReads();
+class CountSdfReads {
+public:
+    explicit CountSdfReads(CpuSdfReads& into);
+    ~CountSdfReads();
+    CountSdfReads(const CountSdfReads&) = delete;
+    CountSdfReads& operator=(const CountSdfReads&) = delete;
+
+private:
+    CpuSdfReads* previous_;
+};
+// The calling thread's open count, or null.
+CpuSdfReads* countedSdfReads();
 
 // The world box of an instance's object cube [-0.4, 0.4]^3 (where every object surface lies),
 // padded by `pad` world units on every side.
