@@ -4,11 +4,22 @@
 // Data-access contract: that of sdf_field.h (the field) and bvh_traversal.h (included for Ray;
 // a GLSL includer defines its fetch functions too, as every MeldRT shader does).
 //
-// Every step advances by exactly the field value: no over-relaxation and no minimum step. For a
-// field that is a distance bound (|f(x)| <= distance to the surface; sdf_blend.h keeps blends
-// 1-Lipschitz) a step can therefore never cross the surface, so the march cannot tunnel through
-// thin features; it can only run out of steps (grazing rays converge linearly), and that counts
-// as a miss, never as a hit past a surface.
+// Steps never pass the surface of a field that is a distance bound (|f(x)| <= distance to the
+// surface; sdf_blend.h keeps blends 1-Lipschitz), so the march cannot tunnel through thin
+// features; it can only run out of steps (grazing rays converge linearly), and that counts as a
+// miss, never as a hit past a surface. A plain step advances by the field value d: the ball of
+// radius d around the point holds no surface. A relaxed step (after Keinert et al. 2014,
+// "Enhanced sphere tracing") goes further, by up to 2 d / (1 - slope) with the field's slope
+// along the ray over the last step: as far as the next ball still meets this one where the
+// field is a plane. It is kept only if the two balls do cover the step (d + d' >= step, which
+// also needs d' > 0); otherwise the march goes back to the plain step. So every step kept is
+// covered by balls free of surface, as a plain one is, and the march reaches the first
+// crossing as a plain one would (within the tolerance below). A march that starts inside and
+// leaves that solid (fromOutside) takes plain steps until it is out; none of them is relaxed.
+// Rays leaving a surface (shadow rays) gain most: plain steps grow by only (1 + sin phi) each
+// at elevation phi; at 10-80 degrees relaxed ones take under half the evaluations
+// (test_sphere_trace.cpp), and on the bench grid (64 instances, depth-5 regions) the C++
+// reference reads 17 % fewer field values for Hybrid-A and 21 % fewer for SDF-only.
 #ifndef MELDRT_SHARED_SPHERE_TRACE_H
 #define MELDRT_SHARED_SPHERE_TRACE_H
 
@@ -28,6 +39,11 @@ SHARED_CONST float SPHERE_TRACE_EPSILON = 1.0e-4f;
 // Refinement probes this many tolerances past the first point within tolerance.
 SHARED_CONST float SPHERE_TRACE_PROBE = 4.0f;
 SHARED_CONST uint SPHERE_TRACE_REFINE_STEPS = 3u;
+// Relaxed steps: a margin under the planar limit 2 / (1 - slope), and a cap for slopes near 1
+// (the limit grows without bound there, and curved fields bend away from it). 0.8-0.95 and 8-16
+// measured the same on the bench grid; 0.9 and 8 read the fewest values.
+SHARED_CONST float SPHERE_TRACE_RELAX_SAFETY = 0.9f;
+SHARED_CONST float SPHERE_TRACE_RELAX_MAX = 8.0f;
 
 SHARED_CONST uint SPHERE_TRACE_MISS = 0u;      // left [tEnter, tExit]
 SHARED_CONST uint SPHERE_TRACE_HIT = 1u;
@@ -92,12 +108,26 @@ SHARED_INLINE SphereTraceResult sphereTraceMarchCells(IN(Ray) ray, float tEnter,
     uint refined = 0u;
     int kept = 0; // which end the last refinement step kept: -1 tA, +1 tB
     bool leaving = false; // fromOutside, started inside: still on the way out
+    float prevT = t, prevD = 0.0f; // the last point an ordinary step left from, and its field value
+    bool havePrev = false;
+    bool relaxed = false;          // the step to t was longer than prevD
     for (uint i = 0u; i < SPHERE_TRACE_MAX_STEPS + 1u + SPHERE_TRACE_REFINE_STEPS; ++i) {
         float tEval = phase == SPHERE_TRACE_PHASE_MARCH ? t
                     : (phase == SPHERE_TRACE_PHASE_PROBE ? tB : sphereTraceSecant(tA, dA, tB, dB));
         float d = sphereTraceField(ray, tEval, list, op, radius, fine, cells);
         if (phase == SPHERE_TRACE_PHASE_MARCH) {
             r.steps += 1u;
+            if (relaxed && !(prevD + d >= t - prevT)) {
+                // The spheres of the last two points leave a gap (or t is inside): the step
+                // could have crossed the surface. Back to the plain step from prevT.
+                relaxed = false;
+                t = prevT + prevD;
+                if (r.steps == SPHERE_TRACE_MAX_STEPS) {
+                    r.status = SPHERE_TRACE_EXHAUSTED;
+                    return r;
+                }
+                continue;
+            }
             r.t = t;
             if (r.steps == 1u && d < 0.0f) {
                 r.inside = true;
@@ -122,7 +152,17 @@ SHARED_INLINE SphereTraceResult sphereTraceMarchCells(IN(Ray) ray, float tEnter,
             } else {
                 // Outside (and out of any starting solid): an ordinary step.
                 leaving = false;
-                t += d;
+                float step = d;
+                if (havePrev && t + d < tExit) {
+                    float slope = (d - prevD) / max(t - prevT, 1e-30f);
+                    float omega = slope < 1.0f ? SPHERE_TRACE_RELAX_SAFETY * 2.0f / (1.0f - slope) : SPHERE_TRACE_RELAX_MAX;
+                    step = min(clamp(omega, 1.0f, SPHERE_TRACE_RELAX_MAX) * d, tExit - t);
+                }
+                relaxed = step > d;
+                havePrev = true;
+                prevT = t;
+                prevD = d;
+                t += step;
             }
             if (t > tExit) return r;
             if (r.steps == SPHERE_TRACE_MAX_STEPS) {

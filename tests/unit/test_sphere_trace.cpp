@@ -307,3 +307,34 @@ TEST_CASE("fromOutside: a ray that starts inside leaves that solid and hits the 
     }
     CHECK(hits > 10); // some rays cross the ring's hole to its far side (29 of 500 with this seed)
 }
+
+TEST_CASE("relaxed steps: a ray leaving a face needs far fewer evaluations than plain steps", "[sphere-trace]") {
+    // A shadow ray's march: from just above a box's top face, away from it at elevation phi. Plain
+    // sphere tracing grows its steps by (1 + sin phi) each; relaxed steps, each checked against the
+    // last sphere (sphere_trace.h), grow them about (1 + 1.8 sin phi / (1 - sin phi)). Both must
+    // miss: nothing lies ahead.
+    Rng rng(24);
+    CpuSdfScene scene = sceneOf({{glm::scale(glm::mat4(1.0f), glm::vec3(2.5f)), gpu::SDF_KIND_BOX}}, 0.0f);
+    CpuSdfScene::Bind bind(scene);
+    const float deg = 3.14159265f / 180.0f;
+    uint64_t relaxedSteps = 0, plainSteps = 0;
+    for (int i = 0; i < 500; ++i) {
+        float phi = uniform(rng, 10.0f * deg, 80.0f * deg);
+        float azimuth = uniform(rng, 0.0f, 6.2831853f);
+        glm::vec3 dir(std::cos(phi) * std::cos(azimuth), std::sin(phi), std::cos(phi) * std::sin(azimuth));
+        glm::vec3 origin(uniform(rng, -0.9f, 0.9f), 1.0f + 1e-3f, uniform(rng, -0.9f, 0.9f));
+        gpu::Ray ray = rayOf(origin, dir);
+        const float tExit = 2.0f;
+        gpu::SphereTraceResult r = gpu::sphereTraceMarch(ray, 0.0f, tExit, listOf(1), gpu::BLEND_QUADRATIC, 0.1f, false, true);
+        uint32_t plain = 0;
+        for (float t = 0.0f; t <= tExit && plain < gpu::SPHERE_TRACE_MAX_STEPS; ++plain)
+            t += gpu::evalBlendedDistance(origin + t * dir, listOf(1), gpu::BLEND_QUADRATIC, 0.1f, false);
+        INFO("ray " << i << " phi " << phi / deg << " deg: " << r.steps << " relaxed steps, " << plain << " plain");
+        REQUIRE(r.status == gpu::SPHERE_TRACE_MISS);
+        CHECK(r.steps <= plain);
+        relaxedSteps += r.steps;
+        plainSteps += plain;
+    }
+    INFO(relaxedSteps << " relaxed steps against " << plainSteps << " plain");
+    CHECK(double(relaxedSteps) < 0.6 * double(plainSteps));
+}
