@@ -210,4 +210,12 @@ void DeferredBuilds::record(VkCommandBuffer cmd) {
     scratchBytes_ = 0;
 }
 
+void recordBuiltBarrier(VkCommandBuffer cmd, VkPipelineStageFlags dst) {
+    VkMemoryBarrier built{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    built.srcAccessMask = VK_ACCESS_ACCELERATION_STRUCTURE_WRITE_BIT_KHR;
+    built.dstAccessMask = VK_ACCESS_ACCELERATION_STRUCTURE_READ_BIT_KHR;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ACCELERATION_STRUCTURE_BUILD_BIT_KHR, dst, 0, 1, &built, 0, nullptr, 0,
+                         nullptr);
+}
+
 } // namespace meldrt

@@ -94,4 +94,7 @@ struct TlasEntry {
 // recorded (after the BLAS builds it reads, with a barrier between them).
 AccelerationStructure queueTlas(DeferredBuilds& builds, const std::vector<TlasEntry>& entries, Buffer& instanceBuffer);
 
+// Acceleration-structure builds recorded so far become readable by the stages in `dst`.
+void recordBuiltBarrier(VkCommandBuffer cmd, VkPipelineStageFlags dst);
+
 } // namespace meldrt
