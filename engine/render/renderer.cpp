@@ -5,6 +5,7 @@
 #include "render/accel_structure.h"
 #include "render/brick_stage.h"
 #include "render/pipelines.h"
+#include "render/region_stage.h"
 #include "sdf/sdf_cache.h"
 #include "shaders/meldrt_shaders.h"
 #include "shared/bindings.h"
@@ -44,12 +45,8 @@ struct Renderer::Impl {
     Buffer gridValues, sdfObjects;
     std::unique_ptr<BlendRegionFinder> regionFinder; // over the coarse grids, once they exist
 
-    // Selective scheme: the frame's blend regions and (rt) the world-space BLAS of their boxes.
-    Buffer blendRegions;
-    AccelerationStructure regionBlas;
-    std::vector<gpu::GpuBlendRegion> lastRegions; // for views of them (the demo)
-    std::vector<uint32_t> lastRegionCells;
-    Buffer blendCells; // the regions' cell masks
+    // Selective scheme: the frame's blend regions on the device (region_stage.h).
+    RegionStage regions;
 
     // Every pipeline's entry records (proximity.h): per procedural entry its contributors, then
     // on Hybrid-B what its bricks need (BrickStage::entryTail).
@@ -79,7 +76,8 @@ struct Renderer::Impl {
     FrameStats stats;
     uint32_t outWidth = 0, outHeight = 0;
 
-    Impl(Context& c, const Scene& s) : ctx(c), scene(s), rt(c.backend() == BackendKind::RayTracing), bricks(c, s, rt) {
+    Impl(Context& c, const Scene& s)
+        : ctx(c), scene(s), rt(c.backend() == BackendKind::RayTracing), regions(c, rt), bricks(c, s, rt) {
         geometry = buildGeometryBuffers(scene.meshes);
         VkBufferUsageFlags extra = rt ? kAsInput : 0;
         positions = makeStorageBuffer(ctx, geometry.positions, MemoryCategory::VertexIndex, extra);
@@ -95,11 +93,8 @@ struct Renderer::Impl {
                     proceduralBlases[o] = buildProceduralBlas(ctx, proceduralObjectBox(scene, o));
         }
         uploadSdfData({});
-        // The region bindings stay valid (one placeholder element each, tagged "other") until a
-        // selective frame fills them.
-        blendRegions = makeStorageBuffer(ctx, std::vector<gpu::GpuBlendRegion>(1), MemoryCategory::Other);
+        // The entry records' binding is valid before the first frame (one placeholder element).
         blendBricks = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
-        blendCells = makeStorageBuffer(ctx, std::vector<uint32_t>(1), MemoryCategory::Other);
         createPipelines();
         createTimestamps();
     }
@@ -204,8 +199,8 @@ struct Renderer::Impl {
         std::vector<TlasEntry> out;
         bool brickEntries = frame.constants.pipeline == gpu::PIPELINE_HYBRID_B ||
                             frame.constants.pipeline == gpu::PIPELINE_HYBRID_B_SDF;
-        bool regions = (frame.constants.flags & gpu::FRAME_FLAG_BLEND_REGIONS) != 0;
-        bool blendBricks = (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) != 0;
+        bool regionFrame = (frame.constants.flags & gpu::FRAME_FLAG_BLEND_REGIONS) != 0;
+        bool selectiveBricks = (frame.constants.flags & gpu::FRAME_FLAG_BLEND_BRICKS) != 0;
         for (size_t i = 0; i < frame.entries.size(); ++i) {
             const gpu::GpuInstance& e = frame.entries[i];
             bool procedural = (e.mask & gpu::MASK_HYBRID_PROCEDURAL) != 0;
@@ -213,15 +208,15 @@ struct Renderer::Impl {
             // slotted bricks, and the field entries of the selective scheme (kept so that custom
             // index = entry index).
             VkDeviceAddress blas = !procedural   ? meshBlases[e.meshIndex].address()
-                                   : regions      ? 0
-                                   : brickEntries && blendBricks ? bricks.entryBlasAddress(i)
+                                   : regionFrame  ? 0
+                                   : brickEntries && selectiveBricks ? bricks.entryBlasAddress(i)
                                    : brickEntries ? bricks.objectBlasAddress(e.objectIndex)
                                                   : proceduralBlases[e.objectIndex].address();
             out.push_back({e.worldFromObject, e.mask, procedural ? kProceduralHitGroup : kTriangleHitGroup, blas});
         }
         // All regions in one world-space BLAS (primitive i = region i), placed once.
-        if (regions && !frame.regions.empty())
-            out.push_back({glm::mat4(1.0f), gpu::MASK_BLEND_REGION, kProceduralHitGroup, regionBlas.address()});
+        if (regions.placed(frame))
+            out.push_back({glm::mat4(1.0f), gpu::MASK_BLEND_REGION, kProceduralHitGroup, regions.blasAddress()});
         return out;
     }
 
@@ -232,23 +227,8 @@ struct Renderer::Impl {
         refillStorageBuffer(ctx, entryBounds, frame.entryBounds, MemoryCategory::ProximityBvh);
         refillStorageBuffer(ctx, proximityNodes, frame.proximity.nodes, MemoryCategory::ProximityBvh);
         refillStorageBuffer(ctx, proximityIndices, frame.proximity.indices, MemoryCategory::ProximityBvh);
-        if (!frame.regions.empty()) {
-            refillStorageBuffer(ctx, blendRegions, frame.regions, MemoryCategory::ProximityBvh);
-            if (!frame.regionCells.empty())
-                refillStorageBuffer(ctx, blendCells, frame.regionCells, MemoryCategory::ProximityBvh);
-            if (rt) {
-                std::vector<Aabb> boxes;
-                for (const gpu::GpuBlendRegion& r : frame.regions) {
-                    Aabb b;
-                    b.lo = r.lo;
-                    b.hi = r.hi;
-                    boxes.push_back(b);
-                }
-                auto t0 = std::chrono::steady_clock::now();
-                regionBlas = buildProceduralBlas(ctx, boxes);
-                stats.regionBlasMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-            }
-        }
+        double regionBlasMs = regions.upload(frame);
+        if (rt && !frame.regions.empty()) stats.regionBlasMs = regionBlasMs;
         tlasBuilds.clear();
         if (rt) tlas = queueTlas(tlasBuilds, tlasEntries(frame), tlasInstances);
         VkDeviceSize outBytes = VkDeviceSize(frame.constants.width) * frame.constants.height * sizeof(gpu::PixelAov);
@@ -274,8 +254,7 @@ struct Renderer::Impl {
         buffers[gpu::BINDING_PROXIMITY_INDICES] = &proximityIndices;
         buffers[gpu::BINDING_INSTANCE_BOUNDS] = &entryBounds;
         buffers[gpu::BINDING_BLEND_BRICKS] = &blendBricks;
-        buffers[gpu::BINDING_BLEND_REGIONS] = &blendRegions;
-        buffers[gpu::BINDING_BLEND_CELLS] = &blendCells;
+        regions.bind(buffers);
         bricks.bind(buffers);
         VkDescriptorBufferInfo infos[gpu::BINDING_COUNT];
         std::vector<VkWriteDescriptorSet> writes;
@@ -459,8 +438,7 @@ void Renderer::renderFrameImpl(const FrameDesc& desc) {
             throw Error("Hybrid-B: the brick pool overflowed " + std::to_string(kMaxPoolRedos) + " times in one frame");
     }
     if (bricks) m.stats.brickPoolWords = m.bricks.pool().used();
-    m.lastRegions = frame.regions;
-    m.lastRegionCells = frame.regionCells;
+    m.regions.keep(frame);
     m.outWidth = desc.width;
     m.outHeight = desc.height;
     m.stats.frameCpuMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
@@ -489,8 +467,8 @@ AovImage Renderer::render(const FrameDesc& desc) {
 
 const FrameStats& Renderer::lastStats() const { return impl_->stats; }
 
-const std::vector<gpu::GpuBlendRegion>& Renderer::lastRegions() const { return impl_->lastRegions; }
-const std::vector<uint32_t>& Renderer::lastRegionCells() const { return impl_->lastRegionCells; }
+const std::vector<gpu::GpuBlendRegion>& Renderer::lastRegions() const { return impl_->regions.last(); }
+const std::vector<uint32_t>& Renderer::lastRegionCells() const { return impl_->regions.lastCells(); }
 
 BrickSnapshot Renderer::brickSnapshot() const { return impl_->bricks.snapshot(); }
 
