@@ -8,6 +8,7 @@
 #include "shared/bindings.h"
 
 #include <algorithm>
+#include <utility>
 
 namespace meldrt {
 
@@ -89,9 +90,13 @@ void BrickStage::ensure(VkPipelineLayout layout) {
 
 void BrickStage::beginFrame() {
     workGroups_[0] = workGroups_[1] = 0;
-    boxJobCount_ = 0;
+    tails_.clear();
+    dropQueuedBuilds();
+}
+
+void BrickStage::dropQueuedBuilds() {
     blasBuilds_.clear();
-    rebuilds_.clear();
+    boxJobCount_ = 0;
 }
 
 void BrickStage::prepareEntries(const FrameData& frame, const BrickPlan& plan) {
@@ -108,11 +113,14 @@ void BrickStage::prepareEntries(const FrameData& frame, const BrickPlan& plan) {
         for (const gpu::GpuBrickWork& w : plan.work)
             if (w.entry < refreshed.size()) refreshed[w.entry] = 1;
     }
-    // A redone frame prepares its entries again: nothing of the first try stays queued.
-    blasBuilds_.clear();
-    boxJobCount_ = 0;
-    rebuilds_.clear();
-    jobs_.assign(1, 0u);
+    dropQueuedBuilds(); // a redone frame prepares its entries again: nothing of the first try stays
+    // The rebuilt BLASes and the box pass's jobs: [count, (entry, brick) per job].
+    struct Rebuild {
+        size_t entry;
+        uint32_t first, count; // its jobs
+    };
+    std::vector<Rebuild> rebuilds;
+    std::vector<uint32_t> jobs{0u};
     tails_.assign(frame.entries.size(), {});
     for (size_t e = 0; e < frame.entries.size(); ++e) {
         const gpu::GpuInstance& entry = frame.entries[e];
@@ -126,28 +134,28 @@ void BrickStage::prepareEntries(const FrameData& frame, const BrickPlan& plan) {
                 entrySlotted_[e] = slotted;
                 entryBlases_[e] = AccelerationStructure{};
                 if (!slotted.empty()) {
-                    rebuilds_.push_back({e, uint32_t(jobs_.size() / 2), uint32_t(slotted.size())});
+                    rebuilds.push_back({e, uint32_t(jobs.size() / 2), uint32_t(slotted.size())});
                     for (uint32_t b : slotted) {
-                        jobs_.push_back(uint32_t(e));
-                        jobs_.push_back(b);
+                        jobs.push_back(uint32_t(e));
+                        jobs.push_back(b);
                     }
                 }
             }
         }
         if (entryTrees) tails_[e] = {entryTrees_.entryNode.at(e), entryTrees_.entryIndex.at(e)};
     }
-    if (rebuilds_.empty()) return;
-    boxJobCount_ = uint32_t(jobs_.size() / 2);
+    if (rebuilds.empty()) return;
+    boxJobCount_ = uint32_t(jobs.size() / 2);
     if (boxJobCount_ > kMaxBoxJobs)
         throw Error("Hybrid-B: " + std::to_string(boxJobCount_) + " slotted bricks to rebuild in one frame, more than " +
                     std::to_string(kMaxBoxJobs) + " (one dispatch of the box pass)");
-    jobs_[0] = boxJobCount_;
-    refillStorageBuffer(ctx_, boxJobs_, jobs_, MemoryCategory::BrickData);
-    lastBoxJobs_ = jobs_;
+    jobs[0] = boxJobCount_;
+    refillStorageBuffer(ctx_, boxJobs_, jobs, MemoryCategory::BrickData);
+    lastBoxJobs_ = std::move(jobs);
     VkDeviceSize bytes = VkDeviceSize(boxJobCount_) * sizeof(VkAabbPositionsKHR);
     if (boxAabbs_.size() < bytes)
         boxAabbs_ = Buffer(ctx_, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | kAsInput, MemoryCategory::AccelStructures);
-    for (const Rebuild& r : rebuilds_) entryBlases_[r.entry] = queueProceduralBlas(blasBuilds_, boxAabbs_, r.first, r.count);
+    for (const Rebuild& r : rebuilds) entryBlases_[r.entry] = queueProceduralBlas(blasBuilds_, boxAabbs_, r.first, r.count);
 }
 
 const std::vector<uint32_t>& BrickStage::entryTail(size_t e) const {

@@ -45,8 +45,8 @@ public:
     uint64_t slotLimit() const { return slotLimit_; }
     const std::string& slotLimitName() const { return slotLimitName_; }
     BrickPoolSizer& pool() { return poolSizer_; }
-    const BrickPoolSizer& pool() const { return poolSizer_; }
 
+    // No brick pass, no queued build and no entry-record tail until this frame plans them.
     void beginFrame();
     // Per-entry data of a frame (plan: its BrickPlan). rt, selective: the entries whose BLAS is
     // rebuilt (their slotted set changed or a brick of theirs was refreshed), the box pass's jobs
@@ -54,7 +54,8 @@ public:
     // FRAME_FLAG_ENTRY_BRICK_TREES: the entries' trees of slotted bricks. A frame that is redone
     // prepares them again.
     void prepareEntries(const FrameData& frame, const BrickPlan& plan);
-    // What entry e's record holds after its contributors (valid after prepareEntries).
+    // What entry e's record holds after its contributors (empty unless prepareEntries gave it one
+    // this frame).
     const std::vector<uint32_t>& entryTail(size_t e) const;
     // Uploads a frame's plan; grows the slot storage keeping the values already there, and
     // sizes the pool (BrickPoolSizer).
@@ -78,6 +79,7 @@ public:
 
 private:
     void updateEntryBrickTrees(const FrameData& frame, std::vector<std::vector<uint32_t>> slotted);
+    void dropQueuedBuilds();
     void preparePool(const BrickPlan& plan);
     void recordUpdate(VkCommandBuffer cmd, VkPipelineLayout layout, VkDescriptorSet set, const gpu::FrameConstants& fc,
                       VkShaderStageFlags stages);
@@ -101,15 +103,8 @@ private:
     std::vector<std::vector<uint32_t>> entrySlotted_; // the slotted bricks each BLAS (rt) or tree (compute) holds
     EntryBrickTrees entryTrees_;                      // compute: the brick node and leaf buffers' contents
     std::vector<std::vector<uint32_t>> tails_;        // this frame's entry-record tails
-    // This frame's rebuilt BLASes and the box pass's jobs: [count, (entry, brick) per job].
-    struct Rebuild {
-        size_t entry;
-        uint32_t first, count; // its jobs
-    };
-    std::vector<Rebuild> rebuilds_;
-    std::vector<uint32_t> jobs_;
     Buffer boxJobs_, boxAabbs_;
-    std::vector<uint32_t> lastBoxJobs_; // what boxJobs_ holds (snapshot)
+    std::vector<uint32_t> lastBoxJobs_; // what boxJobs_ holds: [count, (entry, brick) per job] (snapshot)
     uint32_t boxJobCount_ = 0;
     DeferredBuilds blasBuilds_;
     Pipeline boxesPipeline_, updatePipeline_;

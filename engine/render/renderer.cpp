@@ -179,11 +179,10 @@ struct Renderer::Impl {
         auto t0 = std::chrono::steady_clock::now();
         if (plan) bricks.prepareEntries(frame, *plan);
         std::vector<uint32_t> records(frame.entries.size(), 0); // per entry: offset of its record
-        const std::vector<uint32_t> none;
         for (size_t e = 0; e < frame.entries.size(); ++e) {
             if ((frame.entries[e].mask & gpu::MASK_HYBRID_PROCEDURAL) == 0) continue;
             records[e] = uint32_t(records.size());
-            appendEntryRecord(records, frame.contributors.at(e), plan ? bricks.entryTail(e) : none);
+            appendEntryRecord(records, frame.contributors.at(e), bricks.entryTail(e));
         }
         if (records != entryRecords) { // static frames keep theirs: no upload
             // Hybrid-B's count as brick data (they hold its brick lists); the others' are
@@ -227,8 +226,7 @@ struct Renderer::Impl {
         refillStorageBuffer(ctx, entryBounds, frame.entryBounds, MemoryCategory::ProximityBvh);
         refillStorageBuffer(ctx, proximityNodes, frame.proximity.nodes, MemoryCategory::ProximityBvh);
         refillStorageBuffer(ctx, proximityIndices, frame.proximity.indices, MemoryCategory::ProximityBvh);
-        double regionBlasMs = regions.upload(frame);
-        if (rt && !frame.regions.empty()) stats.regionBlasMs = regionBlasMs;
+        stats.regionBlasMs += regions.upload(frame); // 0 unless it built the region BLAS (Hybrid-A, rt)
         tlasBuilds.clear();
         if (rt) tlas = queueTlas(tlasBuilds, tlasEntries(frame), tlasInstances);
         VkDeviceSize outBytes = VkDeviceSize(frame.constants.width) * frame.constants.height * sizeof(gpu::PixelAov);

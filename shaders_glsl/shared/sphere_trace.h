@@ -108,27 +108,19 @@ SHARED_INLINE SphereTraceResult sphereTraceMarchCells(IN(Ray) ray, float tEnter,
     uint refined = 0u;
     int kept = 0; // which end the last refinement step kept: -1 tA, +1 tB
     bool leaving = false; // fromOutside, started inside: still on the way out
-    float prevT = t, prevD = 0.0f; // the last point an ordinary step left from, and its field value
-    bool havePrev = false;
-    bool relaxed = false;          // the step to t was longer than prevD
+    // The last point an ordinary step left from, and its field value (> 0: there was one).
+    float prevT = t, prevD = 0.0f;
+    bool relaxed = false; // the step to t was longer than prevD
     for (uint i = 0u; i < SPHERE_TRACE_MAX_STEPS + 1u + SPHERE_TRACE_REFINE_STEPS; ++i) {
         float tEval = phase == SPHERE_TRACE_PHASE_MARCH ? t
                     : (phase == SPHERE_TRACE_PHASE_PROBE ? tB : sphereTraceSecant(tA, dA, tB, dB));
         float d = sphereTraceField(ray, tEval, list, op, radius, fine, cells);
         if (phase == SPHERE_TRACE_PHASE_MARCH) {
             r.steps += 1u;
-            if (relaxed && !(prevD + d >= t - prevT)) {
-                // The spheres of the last two points leave a gap (or t is inside): the step
-                // could have crossed the surface. Back to the plain step from prevT.
-                relaxed = false;
-                t = prevT + prevD;
-                if (r.steps == SPHERE_TRACE_MAX_STEPS) {
-                    r.status = SPHERE_TRACE_EXHAUSTED;
-                    return r;
-                }
-                continue;
-            }
-            r.t = t;
+            // The spheres of the last two points leave a gap (or t is inside): the relaxed step
+            // to t could have crossed the surface, so t is not taken (never at the first step).
+            bool rejected = relaxed && !(prevD + d >= t - prevT);
+            if (!rejected) r.t = t;
             if (r.steps == 1u && d < 0.0f) {
                 r.inside = true;
                 if (!fromOutside) {
@@ -137,7 +129,10 @@ SHARED_INLINE SphereTraceResult sphereTraceMarchCells(IN(Ray) ray, float tEnter,
                 }
                 leaving = true;
             }
-            if (leaving && !(d > sphereTraceTolerance(t))) {
+            if (rejected) {
+                relaxed = false;
+                t = prevT + prevD; // back to the plain step from prevT
+            } else if (leaving && !(d > sphereTraceTolerance(t))) {
                 // |d| bounds the distance to the exit crossing; the tolerance on top carries the
                 // march past it, so the surface it leaves is never taken for one it enters.
                 t += sphereTraceTolerance(t) + abs(d);
@@ -153,15 +148,14 @@ SHARED_INLINE SphereTraceResult sphereTraceMarchCells(IN(Ray) ray, float tEnter,
                 // Outside (and out of any starting solid): an ordinary step.
                 leaving = false;
                 float step = d;
-                if (havePrev && t + d < tExit) {
+                if (prevD > 0.0f && t + d < tExit) {
                     float slope = (d - prevD) / max(t - prevT, 1e-30f);
                     float omega = slope < 1.0f ? SPHERE_TRACE_RELAX_SAFETY * 2.0f / (1.0f - slope) : SPHERE_TRACE_RELAX_MAX;
                     step = min(clamp(omega, 1.0f, SPHERE_TRACE_RELAX_MAX) * d, tExit - t);
                 }
                 relaxed = step > d;
-                havePrev = true;
                 prevT = t;
-                prevD = d;
+                prevD = d; // >= the tolerance, so > 0
                 t += step;
             }
             if (t > tExit) return r;
